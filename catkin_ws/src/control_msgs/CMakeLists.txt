@@ -1,0 +1,7 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(control_msgs)
+find_package(catkin REQUIRED COMPONENTS actionlib_msgs geometry_msgs std_msgs trajectory_msgs message_generation)
+add_message_files(DIRECTORY msg FILES GripperCommand.msg JointTolerance.msg)
+add_action_files(DIRECTORY action FILES FollowJointTrajectory.action GripperCommand.action)
+generate_messages(DEPENDENCIES actionlib_msgs geometry_msgs std_msgs trajectory_msgs)
+catkin_package(CATKIN_DEPENDS actionlib_msgs geometry_msgs std_msgs trajectory_msgs message_runtime)

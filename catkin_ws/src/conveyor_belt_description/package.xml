@@ -1,0 +1,12 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>conveyor_belt_description</name>
+  <version>0.1.0</version>
+  <description>
+    Conveyor belt as a xacro macro: length, width, height, straight or arc with a radius, legs and
+    a discard tray past its end. The simulator drives its surface along the same path.
+  </description>
+  <maintainer email="station@example.com">Station maintainers</maintainer>
+  <license>BSD</license>
+  <buildtool_depend>catkin</buildtool_depend>
+</package>

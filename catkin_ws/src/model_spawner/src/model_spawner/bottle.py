@@ -1,0 +1,67 @@
+"""The bottle model: its sizes and its URDF (from urdf/bottle.urdf.xacro), ROS-free."""
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import asdict, dataclass, fields
+
+
+def _default_xacro() -> str:
+    """urdf/bottle.urdf.xacro of this package (source/devel tree, else via rospkg)."""
+    here = os.path.join(os.path.dirname(__file__), "..", "..", "urdf", "bottle.urdf.xacro")
+    if os.path.exists(here):
+        return os.path.abspath(here)
+    import rospkg
+
+    return os.path.join(rospkg.RosPack().get_path("model_spawner"), "urdf", "bottle.urdf.xacro")
+
+
+@dataclass(frozen=True)
+class BottleSpec:
+    """Bottle sizes in m and kg. Defaults: a 40 mm x 150 mm bottle with a 20 mm lip."""
+
+    body_radius: float = 0.02
+    body_height: float = 0.10
+    shoulder_height: float = 0.015
+    neck_radius: float = 0.009
+    neck_height: float = 0.03
+    lip_radius: float = 0.010
+    lip_height: float = 0.005
+    mass: float = 0.15
+    com_height: float = 0.045
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not isinstance(v, (int, float)) or not v > 0:
+                raise ValueError(f"bottle {f.name} must be a positive number, got {v!r}")
+        if self.neck_radius > self.body_radius or self.lip_radius > self.body_radius:
+            raise ValueError("bottle neck and lip must not be wider than its body")
+
+    @property
+    def height(self) -> float:
+        """Bottom to the top of the lip (m)."""
+        return self.body_height + self.shoulder_height + self.neck_height + self.lip_height
+
+    @property
+    def lip_diameter(self) -> float:
+        return 2.0 * self.lip_radius
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "BottleSpec":
+        names = {f.name for f in fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise ValueError(f"unknown bottle parameters {sorted(unknown)}; known: {sorted(names)}")
+        return cls(**{k: float(v) for k, v in d.items()})
+
+
+@functools.lru_cache(maxsize=64)
+def bottle_urdf(spec: BottleSpec, rgba=(0.1, 0.5, 0.9, 1.0), xacro_file: str = "") -> str:
+    """URDF text of a bottle of these sizes (xacro run in-process; cached per spec)."""
+    import xacro  # ROS 1 xacro from PyPI (the venv's)
+
+    mappings = {k: repr(float(v)) for k, v in asdict(spec).items()}
+    mappings["rgba"] = " ".join(repr(float(c)) for c in rgba)
+    doc = xacro.process_file(os.path.abspath(xacro_file or _default_xacro()), mappings=mappings)
+    return doc.toprettyxml(indent="  ")

@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(robotiq_2f85_description)
+find_package(catkin REQUIRED)
+catkin_package()
+install(DIRECTORY config urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

@@ -1,0 +1,16 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(ur5e_controller)
+find_package(catkin REQUIRED)
+catkin_python_setup()
+catkin_package()
+catkin_install_python(PROGRAMS nodes/movement_node nodes/object_detect_node nodes/capture_node
+                      nodes/ur5e_controller_node nodes/panel_node
+                      DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY launch config models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  file(GLOB _tests test/*.test)
+  foreach(t ${_tests})
+    add_rostest(${t})
+  endforeach()
+endif()

@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<!-- The lip detector: GetPoses service object_detect/get_poses and the per-frame stream
+     object_detect/detections (ur5e_station_msgs/LipDetections) of the wrist camera. -->
+<launch>
+  <arg name="backend" default="onnx" doc="onnx (onnxruntime), torch, or ultralytics (needs the optional ultralytics package and YOLOv8 weights)"/>
+  <arg name="weights" default="" doc="weights file; empty: the package's models/lip_detector.onnx or .pt"/>
+  <arg name="threads" default="1" doc="CPU threads for the network"/>
+  <arg name="score_threshold" default="0.3" doc="minimum lip score"/>
+  <arg name="image_topic" default="ur5e/camera/image_raw" doc="camera image topic"/>
+  <arg name="stream" default="true" doc="detect every frame of image_topic and publish object_detect/detections"/>
+  <arg name="machine" default="" doc="name of a machine (declared with &lt;machine&gt;) to run the detector on; empty: this one"/>
+  <node name="object_detect" pkg="ur5e_controller" type="object_detect_node" output="screen" respawn="true"
+        machine="$(arg machine)">
+    <param name="backend" value="$(arg backend)"/>
+    <param name="weights" value="$(arg weights)"/>
+    <param name="threads" value="$(arg threads)"/>
+    <param name="score_threshold" value="$(arg score_threshold)"/>
+    <param name="image_topic" value="$(arg image_topic)"/>
+    <param name="stream" value="$(arg stream)"/>
+  </node>
+</launch>

@@ -1,0 +1,1 @@
+"""ur5e_controller: detection, controller and movement nodes (camera-only; not implemented yet)."""

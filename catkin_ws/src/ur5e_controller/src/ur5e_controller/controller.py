@@ -1,0 +1,299 @@
+"""The controller's core (ROS-free): from lip detections to tracks, and from a chosen track to a
+pick goal (the original's ur5e_controller_node loop, without ROS).
+
+Perception: pixels -> the lip plane (the heights scheme) in the robot's base frame, through the
+camera's calibrated model and pose at the image's stamp -> tracks -> the belt's velocity ->
+predictions. Frames are used only while the camera is at the observation pose (within a few mm
+and a degree): the wrist camera sees the belt from there; elsewhere (while picking) it looks at
+other things, and the tracks coast on the belt's motion until it is back.
+
+Picking: the horizon x (how far ahead the bottle is predicted) comes from the planner's own time
+estimate: predict at now + x, plan the pick to there, set x = the plan's duration + a margin,
+and repeat until it settles (or use a fixed x from the parameters). The close is timed so the
+pads touch the lip when it is centred between them: the close starts the time to contact,
+T (stroke - d)/stroke, before the predicted arrival (the original started it the full closing
+time T before, which at 0.10 m/s leaves no tolerance: see gripper_timing), i.e.
+close_gripper_time = arrival + T d / stroke.
+
+Strategy follow (the original's proposal for faster belts): the movement server waits above and
+ahead of the bottle, matches its velocity, descends, closes and lifts moving with it. The goal is
+the lip's predicted position at the predicted grasp time and its velocity there; the grasp time
+comes from the same follow planner the server runs (ur5e_motion.follow), so the prediction is
+made for the moment the fingers close.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import List, Optional, Sequence
+
+import numpy as np
+
+from .tracking import CameraModel, Track
+from .tracking import config as tcfg
+
+CONFIRMED_STATES = ("confirmed", "coasting", "out_of_view")
+
+
+@dataclass
+class PickGoal:
+    track_id: int
+    lip: np.ndarray            # (3,) predicted lip top in the tracking (base) frame
+    arrival: float             # sim time the bottle is predicted there
+    horizon: float             # s from `now`
+    planned_duration: float    # s of the motion to the grasp pose
+    max_duration: float        # s, for the movement goal
+    close_gripper_time: float  # sim time (wait); 0 for follow
+    method: str
+    strategy: str = "wait"
+    velocity: Optional[np.ndarray] = None  # (3,) follow: the lip's velocity at `arrival`
+
+
+class NoGoal(Exception):
+    """No pick possible for this track now; `cause` is prediction, timing or reach."""
+
+    def __init__(self, cause: str, reason: str):
+        super().__init__(reason)
+        self.cause = cause
+
+
+class Perception:
+    """Detections -> tracks -> belt velocity -> predictions (one per camera frame)."""
+
+    def __init__(self, camera: CameraModel, cfg: Optional[dict] = None, frame: str = "base",
+                 settled_span: float = 1.0, hold_time: float = 10.0):
+        """settled_span: s of track history a belt estimate needs to be trusted for picking;
+        hold_time: s the last such estimate stands in while the camera sees too little (the arm
+        away picking, just back): the belt does not change speed in a few seconds (a change
+        shows once the estimate settles again)."""
+        self.settled_span, self.hold_time = float(settled_span), float(hold_time)
+        self._held = None
+        self.cfg = cfg or tcfg.load()
+        self.camera = camera
+        self.lip_z = tcfg.heights(self.cfg).lip_plane_z(frame)
+        self.tracker = tcfg.make_tracker(self.cfg)
+        self.predictor = tcfg.make_predictor(self.cfg)
+        self.tracks: List[Track] = []
+        self.belt = None
+        self.frames = 0
+        self.skipped_off_pose = 0
+        self.gone: List[Track] = []     # confirmed tracks the last update dropped (they passed)
+        self._confirmed = {}
+
+    def update(self, stamp: float, pixels: np.ndarray, T_base_cam: np.ndarray) -> List[Track]:
+        rec = self.camera.reconstruct(np.asarray(pixels, float).reshape(-1, 2), T_base_cam, self.lip_z)
+        self.tracks = self.tracker.update(stamp, rec.valid_points(), self.camera.view_checker(T_base_cam))
+        self.belt = self._settled(self.tracker.belt_velocity(stamp), stamp)
+        self.predictor.update(self.tracks, self.belt, stamp)
+        self.frames += 1
+        now = {t.id: t for t in self.confirmed()}
+        self.gone = [t for i, t in self._confirmed.items() if i not in now]
+        self._confirmed = now
+        return self.tracks
+
+    def _settled(self, b, stamp: float):
+        """The estimate to use: the fresh one once it rests on settled_span s of history, else
+        the last one that did (within hold_time), else the fresh one (maybe invalid)."""
+        if b is not None and b.valid and b.span >= self.settled_span:
+            self._held = b
+            return b
+        if self._held is not None and stamp - self._held.stamp <= self.hold_time:
+            return self._held
+        return b
+
+    @property
+    def ready(self) -> bool:
+        """Is the belt's motion known well enough to pick (a settled estimate, fresh or held)?"""
+        b = self.belt
+        return b is not None and b.valid and b.span >= self.settled_span
+
+    def confirmed(self) -> List[Track]:
+        return [t for t in self.tracks if t.id >= 0 and t.status in CONFIRMED_STATES]
+
+    def track(self, track_id: int) -> Optional[Track]:
+        for t in self.tracks:
+            if t.id == track_id and t.status in CONFIRMED_STATES:
+                return t
+        return None
+
+    def predict(self, track: Track, stamp: float):
+        return self.predictor.predict(track, stamp=stamp)
+
+
+def at_pose(T: np.ndarray, T_ref: np.ndarray, max_dist: float = 0.005, max_angle_deg: float = 1.0) -> bool:
+    """Is pose T within max_dist (m) and max_angle (deg) of T_ref?"""
+    if T_ref is None:
+        return True
+    d = float(np.linalg.norm(T[:3, 3] - T_ref[:3, 3]))
+    c = (np.trace(T_ref[:3, :3].T @ T[:3, :3]) - 1) / 2
+    return d <= max_dist and math.degrees(math.acos(max(-1.0, min(1.0, c)))) <= max_angle_deg
+
+
+class PickPlanner:
+    """Turns a track into a pick goal.
+
+    Args:
+        planner: ur5e_motion MotionPlanner (the planning frame = the tracking frame).
+        closing_time: the gripper's full closing time, *measured* (the movement server's).
+        stroke, lip_diameter: m, for the contact-centred close.
+        margin: s added to the planned duration for the horizon (goal transport, start-up).
+        fixed_horizon: s; > 0 uses it instead of the planner's estimate.
+    """
+
+    def __init__(self, planner, closing_time: float, stroke: float = 0.085, lip_diameter: float = 0.020,
+                 margin: float = 0.35, fixed_horizon: float = 0.0, max_horizon: float = 6.0,
+                 strategy: str = "wait", follow_cfg=None):
+        if strategy not in ("wait", "follow"):
+            raise ValueError(f"strategy must be wait or follow, got {strategy!r}")
+        self.planner = planner
+        self.strategy = strategy
+        self.follow_cfg = follow_cfg
+        self.closing_time = float(closing_time)
+        self.stroke, self.lip_d = float(stroke), float(lip_diameter)
+        self.margin, self.fixed_horizon, self.max_horizon = float(margin), float(fixed_horizon), float(max_horizon)
+        self.expected_horizon = self.fixed_horizon if self.fixed_horizon > 0 else 2.2  # s; the last pick's, for choosing
+
+    @property
+    def contact_lead(self) -> float:
+        """s between the pads touching a centred lip and the end of a full close."""
+        return self.closing_time * self.lip_d / self.stroke
+
+    @property
+    def close_lead(self) -> float:
+        """s from the start of the close to the pads touching a centred lip: the arm must be at the
+        grasp pose by then (the movement server refuses a close that starts before it arrives)."""
+        return self.closing_time - self.contact_lead
+
+    def goal(self, perception: Perception, track: Track, now: float, q_now: Sequence[float]) -> PickGoal:
+        if not perception.ready:
+            raise NoGoal("prediction", "the belt's motion is not settled yet (too little track history)")
+        if self.strategy == "follow":
+            return self.follow_goal(perception, track, now, q_now)
+        return self.wait_goal(perception, track, now, q_now)
+
+    def follow_goal(self, perception: Perception, track: Track, now: float, q_now: Sequence[float],
+                    dv: float = 0.2) -> PickGoal:
+        """The lip where it will be when the fingers close (the follow plan's grasp time) and its
+        velocity there; the start is `margin` s from now (goal transport and planning)."""
+        from ur5e_motion.follow import FollowConfig, plan_follow
+        from ur5e_motion.trajectory import PlanningError
+
+        cfg = self.follow_cfg or FollowConfig()
+        start = now + self.margin
+        t_ref = now + (self.fixed_horizon if self.fixed_horizon > 0 else self.expected_horizon)
+        plan = None
+        for _ in range(3):  # the grasp time depends on where the lip is then: iterate
+            a, b = perception.predict(track, t_ref), perception.predict(track, t_ref + dv)
+            if not (a.ok and b.ok):
+                raise NoGoal("prediction", f"no prediction for bottle {track.id}: {a.status if not a.ok else b.status}")
+            v = (np.asarray(b.position) - np.asarray(a.position)) / dv
+            try:
+                plan = plan_follow(self.planner, q_now, a.position, t_ref, v, start, self.close_lead, cfg,
+                                   max_duration=self.max_horizon)
+            except PlanningError as e:
+                raise NoGoal("reach", f"bottle {track.id}: {e}") from e
+            if abs(plan.t_grasp - t_ref) < 0.01:
+                break
+            t_ref = plan.t_grasp
+        a, b = perception.predict(track, plan.t_grasp), perception.predict(track, plan.t_grasp + dv)
+        if not (a.ok and b.ok):
+            raise NoGoal("prediction", f"no prediction for bottle {track.id} at the grasp time")
+        v = (np.asarray(b.position) - np.asarray(a.position)) / dv
+        h = plan.t_grasp - now
+        self.expected_horizon = h
+        return PickGoal(track.id, np.asarray(a.position, float), plan.t_grasp, h, plan.t_grasp - start,
+                        max_duration=h + 0.5, close_gripper_time=0.0, method=a.method, strategy="follow",
+                        velocity=v)
+
+    def wait_goal(self, perception: Perception, track: Track, now: float, q_now: Sequence[float]) -> PickGoal:
+        from ur5e_motion.trajectory import PlanningError
+
+        # the close must start after the arm is there and at least now + transport
+        h = self.fixed_horizon if self.fixed_horizon > 0 else self.expected_horizon
+        plan = pred = None
+        for _ in range(4):
+            pred = perception.predict(track, now + h)
+            if not pred.ok:
+                raise NoGoal("prediction", f"no prediction for bottle {track.id}: {pred.status}")
+            try:
+                plan = self.planner.plan_pick(q_now, pred.position)
+            except PlanningError as e:
+                raise NoGoal("reach", f"bottle {track.id} at {np.round(pred.position, 3).tolist()}: {e}") from e
+            need = plan.duration + self.margin + self.close_lead
+            if self.fixed_horizon > 0:
+                break
+            if abs(need - h) < 0.03:
+                break
+            h = need
+        if self.fixed_horizon > 0 and plan.duration + 0.1 + self.close_lead > h:
+            raise NoGoal("timing", f"the motion takes {plan.duration:.2f} s and the close {self.close_lead:.2f} s, "
+                                   f"more than the fixed horizon {h:.2f} s")
+        if h > self.max_horizon:
+            raise NoGoal("timing", f"horizon {h:.2f} s is beyond {self.max_horizon} s")
+        if not self.reachable(pred.position, q_now):
+            raise NoGoal("reach", f"bottle {track.id} at {np.round(pred.position, 3).tolist()}: the lift after the "
+                                  f"grasp leaves the reachable space")
+        self.expected_horizon = h
+        arrival = now + h  # the lip is at the predicted point, centred between the pads as they touch it
+        close = arrival + self.contact_lead  # the end of a full close (the movement server's close_gripper_time)
+        # the arm must be at the grasp pose when the close starts (close - closing_time)
+        return PickGoal(track.id, np.asarray(pred.position, float), arrival, h, plan.duration,
+                        max_duration=h - self.close_lead - 0.02, close_gripper_time=close, method=pred.method)
+
+    def reachable(self, lip: np.ndarray, q_now) -> bool:
+        from ur5e_motion.trajectory import PlanningError
+
+        """Are the approach, grasp and lift poses for a lip at `lip` within the arm's reach?"""
+        cfg, up = self.planner.cfg, self.planner.up
+        grasp = lip - up * cfg.grasp_depth
+        try:
+            for p in (grasp + up * cfg.approach_height, grasp, grasp + up * cfg.lift_height):
+                self.planner.ik(p, q_now)
+        except PlanningError:
+            return False
+        return True
+
+
+def choose_auto(perception: Perception, picker: PickPlanner, now: float, q_now, rng: np.random.Generator,
+                done: set, lookahead: Optional[float] = None, min_hits: int = 6,
+                slack: float = 0.5) -> Optional[Track]:
+    """A random confirmed, not yet attempted track whose lip will be reachable `lookahead` s from
+    now (default: the picker's last horizon, the time a pick takes to get there)."""
+    if not perception.ready:  # the belt's motion not settled yet (start-up): predictions would be poor
+        return None
+    if lookahead is None:
+        lookahead = picker.expected_horizon
+    cands = []
+    for t in perception.confirmed():
+        if t.id in done or t.hits < min_hits:
+            continue
+        # reachable where the pick will be, and still a little later (the goal's own horizon may
+        # come out longer than the last one)
+        p, p2 = perception.predict(t, now + lookahead), perception.predict(t, now + lookahead + slack)
+        if p.ok and p2.ok and picker.reachable(p.position, q_now) and picker.reachable(p2.position, q_now):
+            cands.append(t)
+    if not cands:
+        return None
+    return cands[int(rng.integers(len(cands)))]
+
+
+def auto_goal(perception: Perception, picker: PickPlanner, now: float, q_now, rng: np.random.Generator,
+              done: set, tries: int = 4, reasons: Optional[list] = None, refused: Optional[dict] = None, **kw):
+    """Auto mode's pick: a random candidate of choose_auto whose pick goal can be made; candidates
+    for which it cannot (NoGoal: the plan's own horizon puts it out of reach, say) are passed
+    over, not attempted, and may be chosen again later (their reasons appended to `reasons`, and
+    kept by track id in `refused`). Returns (track, goal) or None."""
+    skipped = set(done)
+    for _ in range(tries):
+        t = choose_auto(perception, picker, now, q_now, rng, skipped, **kw)
+        if t is None:
+            return None
+        try:
+            return t, picker.goal(perception, t, now, q_now)
+        except NoGoal as e:
+            skipped.add(t.id)
+            if reasons is not None:
+                reasons.append(str(e))
+            if refused is not None:
+                refused[t.id] = str(e)
+    return None

@@ -1,0 +1,133 @@
+"""Inference backends behind one interface: `detector.detect(rgb) -> Detections` (ROS-free).
+
+  torch        the PyTorch weights (.pt), the network of model.py
+  onnx         the same network exported to ONNX, run by onnxruntime (faster on a CPU)
+  ultralytics  real YOLOv8 weights (.pt) for users who have them; only if the optional
+               `ultralytics` package is installed (it is not a dependency of the station)
+Each runs on a set number of CPU threads (1 by default: the station has other work for the rest).
+"""
+from __future__ import annotations
+
+import os
+import time
+from typing import Optional
+
+import numpy as np
+
+from .model import DOWNSCALE, Detections, decode, preprocess
+
+PKG_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
+DEFAULT_WEIGHTS = os.path.join(PKG_DIR, "models", "lip_detector.pt")
+DEFAULT_ONNX = os.path.join(PKG_DIR, "models", "lip_detector.onnx")
+
+
+class DetectorError(Exception):
+    """The detector could not be built or could not run."""
+
+
+class _Base:
+    def __init__(self, score_threshold: float, iou_threshold: float):
+        self.score_threshold, self.iou_threshold = score_threshold, iou_threshold
+        self.last_latency = 0.0
+
+    def detect(self, rgb: np.ndarray) -> Detections:
+        """Lips in a full-frame RGB uint8 image (H, W, 3); pre-processing and NMS included."""
+        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8 or min(rgb.shape[:2]) < 16:
+            raise DetectorError(f"expected an RGB uint8 image of at least 16x16, got {rgb.dtype} {rgb.shape}")
+        t0 = time.perf_counter()
+        out = self._run(preprocess(rgb))
+        dets = decode(out, self.score_threshold, self.iou_threshold, DOWNSCALE, image_size=(rgb.shape[1], rgb.shape[0]))
+        keep = (dets.centres[:, 0] < rgb.shape[1]) & (dets.centres[:, 1] < rgb.shape[0])  # not in the padding
+        dets = Detections(dets.centres[keep], dets.boxes[keep], dets.scores[keep])
+        self.last_latency = time.perf_counter() - t0
+        return dets
+
+
+class TorchDetector(_Base):
+    def __init__(self, weights: str = DEFAULT_WEIGHTS, threads: int = 1, score_threshold: float = 0.3,
+                 iou_threshold: float = 0.5):
+        super().__init__(score_threshold, iou_threshold)
+        import torch
+
+        from .train import load_model
+
+        if not os.path.exists(weights):
+            raise DetectorError(f"no weights at {weights}")
+        torch.set_num_threads(threads)
+        self.torch = torch
+        self.model, self.state = load_model(weights)
+
+    def _run(self, x: np.ndarray) -> np.ndarray:
+        with self.torch.inference_mode():
+            return self.model(self.torch.from_numpy(x))[0].numpy()
+
+
+class OnnxDetector(_Base):
+    def __init__(self, path: str = DEFAULT_ONNX, threads: int = 1, score_threshold: float = 0.3,
+                 iou_threshold: float = 0.5):
+        super().__init__(score_threshold, iou_threshold)
+        import onnxruntime as ort
+
+        if not os.path.exists(path):
+            raise DetectorError(f"no ONNX model at {path} (make it with scripts/train_detector --export-onnx)")
+        so = ort.SessionOptions()
+        so.intra_op_num_threads = threads
+        so.inter_op_num_threads = 1
+        so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        self.session = ort.InferenceSession(path, so, providers=["CPUExecutionProvider"])
+        self.input = self.session.get_inputs()[0].name
+
+    def _run(self, x: np.ndarray) -> np.ndarray:
+        return self.session.run(None, {self.input: x})[0][0]
+
+
+class UltralyticsDetector(_Base):
+    """Real YOLOv8 weights (class 0 = lip) through the optional ultralytics package."""
+
+    def __init__(self, weights: str, threads: int = 1, score_threshold: float = 0.3, iou_threshold: float = 0.5):
+        super().__init__(score_threshold, iou_threshold)
+        try:
+            from ultralytics import YOLO  # optional, not installed by the station
+        except ImportError as e:
+            raise DetectorError("backend 'ultralytics' needs the ultralytics package (pip install ultralytics)") from e
+        import torch
+
+        torch.set_num_threads(threads)
+        self.model = YOLO(weights)
+
+    def detect(self, rgb: np.ndarray) -> Detections:
+        t0 = time.perf_counter()
+        r = self.model.predict(rgb[..., ::-1], conf=self.score_threshold, iou=self.iou_threshold, verbose=False)[0]
+        b = r.boxes.xyxy.cpu().numpy().reshape(-1, 4)
+        s = r.boxes.conf.cpu().numpy().reshape(-1)
+        c = np.stack([(b[:, 0] + b[:, 2]) / 2 - 0.5, (b[:, 1] + b[:, 3]) / 2 - 0.5], 1) if len(b) else np.zeros((0, 2))
+        self.last_latency = time.perf_counter() - t0
+        return Detections(c, b, s)
+
+
+def make_detector(backend: str = "onnx", path: Optional[str] = None, threads: int = 1, score_threshold: float = 0.3,
+                  iou_threshold: float = 0.5):
+    backend = backend.lower()
+    if backend == "torch":
+        return TorchDetector(path or DEFAULT_WEIGHTS, threads, score_threshold, iou_threshold)
+    if backend == "onnx":
+        return OnnxDetector(path or DEFAULT_ONNX, threads, score_threshold, iou_threshold)
+    if backend == "ultralytics":
+        if not path:
+            raise DetectorError("backend 'ultralytics' needs the path of YOLOv8 weights")
+        return UltralyticsDetector(path, threads, score_threshold, iou_threshold)
+    raise DetectorError(f"unknown detection backend '{backend}': torch, onnx or ultralytics")
+
+
+def export_onnx(weights: str, out: str, frame_size=(640, 480)) -> str:
+    """Export .pt weights to ONNX (input 1x3xHxW at half the frame size; H and W dynamic)."""
+    import torch
+
+    from .train import load_model
+
+    model, _ = load_model(weights)
+    x = torch.zeros(1, 3, frame_size[1] // DOWNSCALE, frame_size[0] // DOWNSCALE)
+    torch.onnx.export(model, x, out, input_names=["image"], output_names=["grid"], opset_version=17,
+                      dynamic_axes={"image": {2: "h", 3: "w"}, "grid": {2: "gh", 3: "gw"}}, dynamo=False)
+    return out

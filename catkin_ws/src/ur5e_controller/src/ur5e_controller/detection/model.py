@@ -1,0 +1,205 @@
+"""LipNet: a small single-stage, anchor-free detector in plain PyTorch (no ultralytics, no
+torchvision), with its target encoding, loss, decoding and NMS.
+
+The camera frame (640x480) is halved to 320x240 (the net's input) and a six-layer convolutional
+backbone brings it to stride 8 (a 40x30 grid). Each cell predicts, YOLO/CenterNet style:
+  0: a lip-centre score (logit; trained as a Gaussian heat map with the focal loss),
+  1-2: the centre's offset within the cell (0..1 each, sigmoid),
+  3-4: the box's log width and log height (in input pixels).
+Decoding keeps cells that are a local maximum of the score (3x3) above a threshold, reads the
+centre from the offsets (sub-pixel) and the box from the sizes, maps them back to the full frame,
+and removes overlapping boxes by IoU NMS.
+
+Coordinates: centres in OpenCV pixel coordinates of the full frame ((0,0) is the centre of the
+top-left pixel); boxes (x0, y0, x1, y1) in image-edge coordinates (the image spans [0, W]).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import List, Tuple
+
+import numpy as np
+import torch
+import torch.nn as nn
+
+STRIDE = 8
+DOWNSCALE = 2          # full frame -> network input
+INPUT_SIZE = (320, 240)  # (w, h) of the network input for a 640x480 frame
+
+
+def conv_bn(cin, cout, stride=1, dilation=1):
+    return nn.Sequential(nn.Conv2d(cin, cout, 3, stride, padding=dilation, dilation=dilation, bias=False),
+                         nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+
+
+class LipNet(nn.Module):
+    """Input: (B, 3, H, W) float in [0, 1] (H, W multiples of 8). Output: (B, 5, H/8, W/8)."""
+
+    def __init__(self, width: int = 24):
+        super().__init__()
+        w = width
+        self.backbone = nn.Sequential(
+            conv_bn(3, 16, 2),            # /2
+            conv_bn(16, w, 2),            # /4
+            conv_bn(w, w),
+            conv_bn(w, 2 * w, 2),         # /8
+            conv_bn(2 * w, 2 * w, dilation=2),
+            conv_bn(2 * w, 2 * w),
+        )
+        self.head = nn.Conv2d(2 * w, 5, 1)
+        nn.init.constant_(self.head.bias, 0.0)
+        with torch.no_grad():
+            self.head.bias[0] = -2.19  # prior score 0.1: stable start for the focal loss
+
+    def forward(self, x):
+        return self.head(self.backbone(x))
+
+
+# ------------------------------------------------------------------------ targets and loss
+def gaussian_radius(w: float, h: float) -> float:
+    """Heat-map radius (cells) for a box of w x h input pixels (CenterNet-like, smaller is sharper)."""
+    return max(0.6, 0.15 * math.sqrt(w * h) / STRIDE)
+
+
+def encode_targets(boxes: np.ndarray, centres: np.ndarray, grid: Tuple[int, int], ignore=None):
+    """Training targets for one image.
+
+    Args:
+        boxes: (N, 4) x0 y0 x1 y1 in *input* image-edge coordinates; centres: (N, 2) in input
+            OpenCV pixel coordinates; grid: (gw, gh); ignore: (M, 4) input-edge boxes of lips
+            that are neither targets nor background.
+    Returns: heat (gh, gw), reg (4, gh, gw) [dx, dy, log w, log h], mask (gh, gw) 1 at centres,
+    and the heat map's -1 cells are ignored by the loss.
+    """
+    gw, gh = grid
+    heat = np.zeros((gh, gw), np.float32)
+    for x0, y0, x1, y1 in (ignore if ignore is not None else []):
+        i0, j0 = int(max(math.floor(x0 / STRIDE), 0)), int(max(math.floor(y0 / STRIDE), 0))
+        i1, j1 = int(min(math.ceil(x1 / STRIDE), gw)), int(min(math.ceil(y1 / STRIDE), gh))
+        heat[j0:j1, i0:i1] = -1.0
+    reg = np.zeros((4, gh, gw), np.float32)
+    mask = np.zeros((gh, gw), np.float32)
+    ys, xs = np.mgrid[0:gh, 0:gw]
+    for (x0, y0, x1, y1), (u, v) in zip(boxes, centres):
+        w, h = max(x1 - x0, 1.0), max(y1 - y0, 1.0)
+        # cell coordinates of the centre: a cell i spans input pixel edges [8i, 8i + 8)
+        cx, cy = (u + 0.5) / STRIDE, (v + 0.5) / STRIDE
+        ix, iy = int(min(max(math.floor(cx), 0), gw - 1)), int(min(max(math.floor(cy), 0), gh - 1))
+        r = gaussian_radius(w, h)
+        g = np.exp(-((xs + 0.5 - cx) ** 2 + (ys + 0.5 - cy) ** 2) / (2 * r * r))
+        heat = np.where(heat < 0, np.where(g > 0.05, g, heat), np.maximum(heat, g))
+        heat[iy, ix] = 1.0
+        mask[iy, ix] = 1.0
+        reg[:, iy, ix] = (cx - ix, cy - iy, math.log(w), math.log(h))
+    return heat, reg, mask
+
+
+def loss_fn(out: torch.Tensor, heat: torch.Tensor, reg: torch.Tensor, mask: torch.Tensor):
+    """CenterNet focal loss on the score + L1 on offsets and log sizes at the centres.
+    Returns (total, parts dict)."""
+    logit = out[:, 0]
+    p = torch.sigmoid(logit).clamp(1e-4, 1 - 1e-4)
+    pos = (heat >= 1.0).float()
+    neg = ((heat >= 0) & (heat < 1.0)).float()  # -1: ignored (a lip partly in view, unlabelled)
+    pos_loss = -torch.log(p) * (1 - p) ** 2 * pos
+    neg_loss = -torch.log(1 - p) * p ** 2 * (1 - heat.clamp(min=0)) ** 4 * neg
+    n = pos.sum().clamp(min=1.0)
+    focal = (pos_loss.sum() + neg_loss.sum()) / n
+    m = mask.unsqueeze(1)
+    off = torch.sigmoid(out[:, 1:3])
+    off_loss = (torch.abs(off - reg[:, 0:2]) * m).sum() / n
+    size_loss = (torch.abs(out[:, 3:5] - reg[:, 2:4]) * m).sum() / n
+    total = focal + 2.0 * off_loss + 1.0 * size_loss
+    return total, {"score": float(focal.detach()), "offset": float(off_loss.detach()), "size": float(size_loss.detach())}
+
+
+# ------------------------------------------------------------------------ decoding
+@dataclass
+class Detections:
+    """centres (N, 2) full-frame pixels, boxes (N, 4) image-edge coordinates, scores (N,)."""
+
+    centres: np.ndarray
+    boxes: np.ndarray
+    scores: np.ndarray
+
+    def __len__(self):
+        return len(self.scores)
+
+
+def _maxpool3(a: np.ndarray) -> np.ndarray:
+    """3x3 max filter of a 2-D array (edges padded)."""
+    p = np.pad(a, 1, mode="constant", constant_values=-np.inf)
+    h, w = a.shape
+    out = p[0:h, 0:w]
+    for dy in range(3):
+        for dx in range(3):
+            out = np.maximum(out, p[dy:dy + h, dx:dx + w])
+    return out
+
+
+def decode(out: np.ndarray, score_threshold: float = 0.3, iou_threshold: float = 0.5, scale: float = DOWNSCALE,
+           max_detections: int = 100, image_size=None) -> Detections:
+    """Detections from one raw output (5, gh, gw) (numpy), mapped to the full frame by `scale`;
+    boxes clipped to image_size (w, h) when given (as the labels are)."""
+    logit = out[0]
+    peaks = (logit == _maxpool3(logit)) & (logit > math.log(score_threshold / (1 - score_threshold)))
+    iy, ix = np.nonzero(peaks)
+    if len(iy) == 0:
+        return Detections(np.zeros((0, 2)), np.zeros((0, 4)), np.zeros(0))
+    score = 1.0 / (1.0 + np.exp(-logit[iy, ix]))
+    off = 1.0 / (1.0 + np.exp(-out[1:3, iy, ix]))
+    u_in = (ix + off[0]) * STRIDE - 0.5
+    v_in = (iy + off[1]) * STRIDE - 0.5
+    w_in, h_in = np.exp(np.clip(out[3, iy, ix], -3, 7)), np.exp(np.clip(out[4, iy, ix], -3, 7))
+    # input pixel u_in covers full-frame pixels scale*u_in .. ; centre: scale*(u_in + 0.5) - 0.5
+    u, v = scale * (u_in + 0.5) - 0.5, scale * (v_in + 0.5) - 0.5
+    xe, ye = u + 0.5, v + 0.5
+    boxes = np.stack([xe - scale * w_in / 2, ye - scale * h_in / 2, xe + scale * w_in / 2, ye + scale * h_in / 2], 1)
+    if image_size is not None:
+        boxes[:, [0, 2]] = np.clip(boxes[:, [0, 2]], 0.0, image_size[0])
+        boxes[:, [1, 3]] = np.clip(boxes[:, [1, 3]], 0.0, image_size[1])
+    keep = nms(boxes, score, iou_threshold)[:max_detections]
+    return Detections(np.stack([u, v], 1)[keep], boxes[keep], score[keep])
+
+
+def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU matrix (len(a), len(b)) of boxes x0 y0 x1 y1."""
+    a, b = np.asarray(a, float).reshape(-1, 4), np.asarray(b, float).reshape(-1, 4)
+    x0 = np.maximum(a[:, None, 0], b[None, :, 0])
+    y0 = np.maximum(a[:, None, 1], b[None, :, 1])
+    x1 = np.minimum(a[:, None, 2], b[None, :, 2])
+    y1 = np.minimum(a[:, None, 3], b[None, :, 3])
+    inter = np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
+    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
+    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    return inter / np.maximum(area_a[:, None] + area_b[None, :] - inter, 1e-12)
+
+
+def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float = 0.5) -> List[int]:
+    """Indices of the boxes kept by greedy non-maximum suppression, best first."""
+    order = list(np.argsort(-np.asarray(scores)))
+    keep: List[int] = []
+    while order:
+        i = order.pop(0)
+        keep.append(int(i))
+        if not order:
+            break
+        ious = box_iou(boxes[i:i + 1], boxes[order])[0]
+        order = [j for j, o in zip(order, ious) if o <= iou_threshold]
+    return keep
+
+
+def preprocess(rgb: np.ndarray) -> np.ndarray:
+    """Full-frame RGB uint8 (H, W, 3) -> network input float32 (1, 3, H/2, W/2) in [0, 1]
+    (H/2, W/2 padded up to multiples of 8)."""
+    import cv2
+
+    h, w = rgb.shape[:2]
+    small = cv2.resize(rgb, (w // DOWNSCALE, h // DOWNSCALE), interpolation=cv2.INTER_AREA)
+    sh, sw = small.shape[:2]
+    ph, pw = (-sh) % STRIDE, (-sw) % STRIDE
+    if ph or pw:
+        small = cv2.copyMakeBorder(small, 0, ph, 0, pw, cv2.BORDER_CONSTANT, value=0)
+    x = small.astype(np.float32) * (1.0 / 255.0)
+    return np.ascontiguousarray(x.transpose(2, 0, 1)[None])

@@ -1,0 +1,201 @@
+"""Training LipNet on a YOLO-layout data set (ROS-free). CLI: scripts/train_detector.
+
+Images are loaded once into memory at the network's input size. Augmentation: flips, brightness,
+contrast and per-channel gain, Gaussian noise. AdamW with a cosine learning rate; a checkpoint
+after every epoch (last.pt) and the best by validation AP50 then centre error (best.pt);
+validation metrics printed each epoch. Deterministic for a given seed on one thread.
+"""
+from __future__ import annotations
+
+import glob
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass
+from typing import Dict, List, Optional, Tuple
+
+import cv2
+import numpy as np
+import torch
+
+from .labels import read_yolo
+from .metrics import evaluate
+from .model import DOWNSCALE, STRIDE, LipNet, decode, encode_targets, loss_fn
+
+
+@dataclass
+class TrainConfig:
+    epochs: int = 40
+    batch: int = 16
+    lr: float = 3e-3
+    weight_decay: float = 1e-4
+    width: int = 32
+    seed: int = 0
+    threads: int = 2
+    max_images: int = 0          # 0: all
+    score_threshold: float = 0.3
+
+
+def load_split(root: str, split: str, max_images: int = 0):
+    """(images (N, h, w, 3) uint8 at input size, boxes list (full-frame edge coords),
+    centres list (full-frame pixels), full-frame size (W, H), names, ignore-box list)."""
+    files = sorted(glob.glob(os.path.join(root, "images", split, "*.jpg")) +
+                   glob.glob(os.path.join(root, "images", split, "*.png")))
+    if max_images:
+        files = files[:max_images]
+    if not files:
+        raise FileNotFoundError(f"no images in {os.path.join(root, 'images', split)}")
+    imgs, boxes, centres, names, ignores = [], [], [], [], []
+    size = None
+    for f in files:
+        name = os.path.splitext(os.path.basename(f))[0]
+        bgr = cv2.imread(f, cv2.IMREAD_COLOR)
+        if bgr is None:
+            raise ValueError(f"cannot read {f}")
+        H, W = bgr.shape[:2]
+        size = size or (W, H)
+        if (W, H) != size:
+            raise ValueError(f"{f} is {W}x{H}; every image of a set must have one size ({size})")
+        rgb = cv2.resize(bgr[..., ::-1], (W // DOWNSCALE, H // DOWNSCALE), interpolation=cv2.INTER_AREA)
+        lab = os.path.join(root, "labels", split, name + ".txt")
+        b = read_yolo(lab, W, H) if os.path.exists(lab) else np.zeros((0, 4))
+        meta = os.path.join(root, "meta", split, name + ".json")
+        ign = np.zeros((0, 4))
+        if os.path.exists(meta):  # exact centres from the generator
+            with open(meta) as fh:
+                m = json.load(fh)
+            cs = np.array([[c["u"], c["v"]] for c in m["centres"]], float).reshape(-1, 2)
+            ign = np.array(m.get("ignore", []), float).reshape(-1, 4)
+            if len(cs) != len(b):
+                raise ValueError(f"{meta}: {len(cs)} centres for {len(b)} labels")
+        else:  # hand-labelled: the box centre
+            cs = np.stack([(b[:, 0] + b[:, 2]) / 2 - 0.5, (b[:, 1] + b[:, 3]) / 2 - 0.5], 1) if len(b) else np.zeros((0, 2))
+        ignores.append(ign)
+        imgs.append(rgb)
+        boxes.append(b)
+        centres.append(cs)
+        names.append(name)
+    return np.stack(imgs), boxes, centres, size, names, ignores
+
+
+def _to_input(boxes: np.ndarray, centres: np.ndarray):
+    return boxes / DOWNSCALE, (centres - 0.5) / DOWNSCALE  # edge coords scale; pixel centres shift
+
+
+def _augment(rng, img, boxes, centres, ign):
+    h, w = img.shape[:2]
+    img = img.astype(np.float32)
+    boxes, centres, ign = boxes.copy(), centres.copy(), ign.copy()
+    if rng.uniform() < 0.5:
+        img = img[:, ::-1]
+        boxes[:, [0, 2]] = w - boxes[:, [2, 0]]
+        ign[:, [0, 2]] = w - ign[:, [2, 0]]
+        centres[:, 0] = w - 1 - centres[:, 0]
+    if rng.uniform() < 0.5:
+        img = img[::-1]
+        boxes[:, [1, 3]] = h - boxes[:, [3, 1]]
+        ign[:, [1, 3]] = h - ign[:, [3, 1]]
+        centres[:, 1] = h - 1 - centres[:, 1]
+    gain = rng.uniform(0.75, 1.25) * rng.uniform(0.9, 1.1, 3)
+    mean = img.mean()
+    img = (img - mean) * rng.uniform(0.75, 1.25) + mean
+    img = img * gain + rng.uniform(-15, 15)
+    if rng.uniform() < 0.3:
+        img = img + rng.normal(0, rng.uniform(1, 6), img.shape)
+    return np.clip(img, 0, 255) / 255.0, boxes, centres, ign
+
+
+def _batch(rng, imgs, boxes, centres, ignores, idx, augment=True):
+    X, HT, RG, MK = [], [], [], []
+    for i in idx:
+        b, c = _to_input(boxes[i], centres[i])
+        ign = ignores[i] / DOWNSCALE
+        if augment:
+            x, b, c, ign = _augment(rng, imgs[i], b, c, ign)
+        else:
+            x = imgs[i].astype(np.float32) / 255.0
+        h, w = x.shape[:2]
+        ht, rg, mk = encode_targets(b, c, (w // STRIDE, h // STRIDE), ign)
+        X.append(np.ascontiguousarray(x.transpose(2, 0, 1)))
+        HT.append(ht)
+        RG.append(rg)
+        MK.append(mk)
+    t = lambda a: torch.from_numpy(np.stack(a).astype(np.float32))  # noqa: E731
+    return t(X), t(HT), t(RG), t(MK)
+
+
+def predict_batch(model, imgs: np.ndarray, frame_size, score_threshold=0.05):
+    """Detections (full frame) for input-size images (N, h, w, 3) uint8."""
+    model.eval()
+    out = []
+    with torch.no_grad():
+        for k in range(0, len(imgs), 32):
+            x = torch.from_numpy(np.ascontiguousarray(imgs[k:k + 32].transpose(0, 3, 1, 2)).astype(np.float32) / 255.0)
+            for o in model(x).numpy():
+                out.append(decode(o, score_threshold=score_threshold, image_size=frame_size))
+    return out
+
+
+def train(root: str, out_dir: str, cfg: TrainConfig, log=print, progress: bool = True) -> Dict[str, float]:
+    """Train on <root>/images/train, validate on <root>/images/val each epoch. Returns the best
+    validation metrics; writes out_dir/best.pt, last.pt, history.json."""
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    rng = np.random.default_rng(cfg.seed)
+    os.makedirs(out_dir, exist_ok=True)
+    imgs, boxes, centres, size, _, ignores = load_split(root, "train", cfg.max_images)
+    v_imgs, v_boxes, v_centres, _, _, v_ignores = load_split(root, "val", cfg.max_images)
+    log(f"train: {len(imgs)} images, {sum(len(b) for b in boxes)} lips; val: {len(v_imgs)} images; "
+        f"frame {size[0]}x{size[1]}, input {imgs.shape[2]}x{imgs.shape[1]}")
+    model = LipNet(cfg.width)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    steps_per_epoch = math.ceil(len(imgs) / cfg.batch)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=cfg.epochs * steps_per_epoch,
+                                                pct_start=0.1)
+    best: Optional[Dict[str, float]] = None
+    history: List[dict] = []
+    try:
+        from tqdm import tqdm
+    except ImportError:  # a progress bar is a nicety
+        tqdm = None
+    for epoch in range(1, cfg.epochs + 1):
+        model.train()
+        order = rng.permutation(len(imgs))
+        it = range(steps_per_epoch)
+        bar = tqdm(it, desc=f"epoch {epoch}/{cfg.epochs}", leave=False, disable=not progress) if tqdm else it
+        t0, losses = time.time(), []
+        for s in bar:
+            idx = order[s * cfg.batch:(s + 1) * cfg.batch]
+            X, HT, RG, MK = _batch(rng, imgs, boxes, centres, ignores, idx)
+            loss, parts = loss_fn(model(X), HT, RG, MK)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            sched.step()
+            losses.append(float(loss.detach()))
+            if tqdm and progress:
+                bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
+        val = evaluate(predict_batch(model, v_imgs, size), v_boxes, v_centres, cfg.score_threshold, ignore=v_ignores)
+        rec = {"epoch": epoch, "loss": float(np.mean(losses)), "seconds": time.time() - t0, **val}
+        history.append(rec)
+        log(f"epoch {epoch:3d}  loss {rec['loss']:.4f}  val AP50 {val['ap50']:.4f}  P {val['precision']:.4f}  "
+            f"R {val['recall']:.4f}  centre err p50 {val['center_error_px_p50']:.3f} px  ({rec['seconds']:.0f} s)")
+        state = {"model": model.state_dict(), "width": cfg.width, "config": asdict(cfg), "epoch": epoch, "val": val,
+                 "frame_size": size}
+        torch.save(state, os.path.join(out_dir, "last.pt"))
+        key = (val["ap50"], -val["center_error_px_p50"])
+        if best is None or key > (best["ap50"], -best["center_error_px_p50"]):
+            best = dict(val, epoch=epoch)
+            torch.save(state, os.path.join(out_dir, "best.pt"))
+        with open(os.path.join(out_dir, "history.json"), "w") as f:
+            json.dump(history, f, indent=1)
+    return best
+
+
+def load_model(path: str) -> Tuple[LipNet, dict]:
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    model = LipNet(state.get("width", 24))
+    model.load_state_dict(state["model"])
+    model.eval()
+    return model, state

@@ -1,0 +1,376 @@
+"""The demo report (ROS-free): how a run of the whole station went, judged from the simulator's
+physics. Evaluation only: it reads the simulator's ground truth, which no controller-side node
+may do; the recorder (scripts/demo) feeds it.
+
+Inputs, all in the world frame and sim time:
+    truth:    ground-truth samples (/sim/ground_truth): stamp, bottle ids, lip centres, states
+    events:   the simulator's bottle events (/sim/bottle_events): spawned, state changes
+    picks:    the controller's pick events (/controller/pick_events), paired attempt -> result
+    frames:   the controller's tracks (/controller/tracks) per used camera frame, with the
+              camera's pose and model at the stamp (for which bottles were in view)
+
+A pick succeeds when a bottle enters the bin (the simulator's IN_BIN state: inside the bin's
+walls, from its contacts and pose) between the goal and a few seconds after its result. Each pick
+is matched to the ground-truth bottle nearest the predicted lip at the predicted time; the
+distance is the prediction error at grasp time. Failed picks are counted by cause: the
+controller's (prediction, timing, reach, grasp, place), except that a "grasp" failure whose
+prediction was off by more than `pred_tol` is a prediction failure. Every spawned bottle that did
+not reach the bin gets a reason: the failed pick that aimed at it, or why it was not attempted.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+# ur5e_station_msgs/BottleState states
+ON_BELT, GRASPED, IN_BIN, FALLEN, DISCARDED, FREE = range(6)
+STATE_NAMES = {ON_BELT: "on_belt", GRASPED: "grasped", IN_BIN: "in_bin", FALLEN: "fallen",
+               DISCARDED: "discarded", FREE: "free"}
+CAUSES = ("prediction", "timing", "reach", "grasp", "place", "other")
+
+
+@dataclass
+class TruthSample:
+    stamp: float
+    ids: np.ndarray          # (N,) int
+    lips: np.ndarray         # (N, 3) world
+    states: np.ndarray       # (N,) int
+
+
+@dataclass
+class BottleEvent:
+    stamp: float
+    id: int
+    event: str               # "spawned", "state", "removed", ...
+    new_state: int
+
+
+@dataclass
+class Pick:
+    attempt: int
+    track_id: int
+    sent: Optional[float]            # stamp of the attempt event (None: no goal was sent)
+    result: float                    # stamp of the result event
+    success_reported: bool
+    cause: str
+    reason: str
+    predicted: Optional[np.ndarray] = None   # (3,) world
+    predicted_time: float = math.nan
+    horizon: float = math.nan
+    close_gripper_time: float = math.nan
+
+
+@dataclass
+class Frame:
+    stamp: float
+    T_world_cam: np.ndarray          # (4, 4)
+    hyp_ids: List[int]
+    hyp_points: np.ndarray           # (M, 3) world, confirmed tracks seen in this frame
+    latency: float                   # s, image stamp -> tracks out
+
+
+@dataclass
+class Recording:
+    truth: List[TruthSample] = field(default_factory=list)
+    events: List[BottleEvent] = field(default_factory=list)
+    picks: List[Pick] = field(default_factory=list)
+    frames: List[Frame] = field(default_factory=list)
+    belt_estimates: List[tuple] = field(default_factory=list)   # (stamp, speed estimated, valid)
+    passed: List[tuple] = field(default_factory=list)           # the controller's log: (stamp, track id, why)
+    controller_starts: int = 0                                  # 1: no restart
+    t_start: float = 0.0
+    t_end: float = 0.0
+    wall_seconds: float = math.nan
+
+
+def truth_at(truth: Sequence[TruthSample], t: float) -> Optional[TruthSample]:
+    """The ground-truth sample nearest t, with every bottle's lip linearly interpolated to t
+    between the samples around it (bottles present in both)."""
+    if not truth:
+        return None
+    stamps = np.fromiter((s.stamp for s in truth), float, len(truth))
+    i = int(np.searchsorted(stamps, t))
+    if i <= 0:
+        return truth[0]
+    if i >= len(truth):
+        return truth[-1]
+    a, b = truth[i - 1], truth[i]
+    w = (t - a.stamp) / (b.stamp - a.stamp) if b.stamp > a.stamp else 0.0
+    common, ia, ib = np.intersect1d(a.ids, b.ids, return_indices=True)
+    lips = a.lips[ia] * (1 - w) + b.lips[ib] * w
+    states = (a if w < 0.5 else b).states[ia if w < 0.5 else ib]
+    return TruthSample(t, common, lips, states)
+
+
+def _percentile(x, q) -> float:
+    x = [v for v in x if v is not None and math.isfinite(v)]
+    return float(np.percentile(x, q)) if x else math.nan
+
+
+def match_pick(p: Pick, truth: Sequence[TruthSample], max_dist: float = 0.05):
+    """(bottle id, error vector (3,) m) of the ground-truth bottle nearest the predicted lip at the
+    predicted time, or (None, None)."""
+    if p.predicted is None or not math.isfinite(p.predicted_time):
+        return None, None
+    s = truth_at(truth, p.predicted_time)
+    if s is None or not len(s.ids):
+        return None, None
+    d = s.lips - p.predicted[None]
+    n = np.linalg.norm(d, axis=1)
+    j = int(np.argmin(n))
+    if n[j] > max_dist:
+        return None, None
+    return int(s.ids[j]), d[j]
+
+
+def idf1(frames: Sequence[Frame], truth: Sequence[TruthSample], camera, max_dist: float = 0.015,
+         margin_px: float = 10.0) -> dict:
+    """py-motmetrics' identity scores of the controller's tracks against the bottles on the belt
+    whose lips were in the camera's view (at least margin_px inside the image) in each used frame."""
+    import motmetrics as mm
+
+    acc = mm.MOTAccumulator(auto_id=True)
+    n = 0
+    for f in frames:
+        s = truth_at(truth, f.stamp)
+        if s is None:
+            continue
+        on = s.states == ON_BELT
+        ids, lips = s.ids[on], s.lips[on]
+        if len(ids):
+            px, front = camera.project(lips, f.T_world_cam)
+            vis = front & camera.in_image(px, margin_px)
+            ids, lips = ids[vis], lips[vis]
+        H = f.hyp_points.reshape(-1, 3)
+        D = (mm.distances.norm2squared_matrix(lips, H, max_d2=max_dist ** 2) if len(lips) and len(H)
+             else np.empty((len(lips), len(H))))
+        acc.update([int(i) for i in ids], list(f.hyp_ids), np.sqrt(D))
+        n += 1
+    if n == 0:
+        return {"idf1": math.nan, "num_switches": 0, "frames": 0}
+    mh = mm.metrics.create()
+    r = mh.compute(acc, metrics=["idf1", "num_switches", "mota", "num_unique_objects"], name="run")
+    return {"idf1": float(r["idf1"].iloc[0]), "num_switches": int(r["num_switches"].iloc[0]),
+            "mota": float(r["mota"].iloc[0]), "objects": int(r["num_unique_objects"].iloc[0]), "frames": n}
+
+
+def passed_class(why: str) -> str:
+    """The kind of a controller's "passed" reason (its text without the numbers)."""
+    for prefix, k in (("no pick goal could be made", "no pick goal could be made"),
+                      ("not selected", "not selected (manual mode)"), ("the arm was busy", "the arm was busy"),
+                      ("not chosen", "not chosen")):
+        if why.startswith(prefix):
+            return k
+    return "other"
+
+
+def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: float = 4.0) -> dict:
+    """The report (a JSON-able dict; see the module docstring)."""
+    duration = max(rec.t_end - rec.t_start, 1e-9)
+    in_bin_at: Dict[int, float] = {}
+    spawned, last_state, grasped = [], {}, set()
+    for e in rec.events:
+        if e.event == "spawned":
+            spawned.append(e.id)
+        if e.event == "state":
+            last_state[e.id] = e.new_state
+            if e.new_state == GRASPED:
+                grasped.add(e.id)
+            if e.new_state == IN_BIN and e.id not in in_bin_at:
+                in_bin_at[e.id] = e.stamp
+    picks = sorted(rec.picks, key=lambda p: p.result)
+    used_bins = set()
+    rows, errs, causes = [], [], {c: 0 for c in CAUSES}
+    aimed: Dict[int, str] = {}
+    successes = 0
+    for p in picks:
+        bid, err = match_pick(p, rec.truth)
+        err_mm = float(np.linalg.norm(err) * 1e3) if err is not None else math.nan
+        start = p.sent if p.sent is not None else p.result
+        binned = [b for b, t in in_bin_at.items() if start <= t <= p.result + bin_window and b not in used_bins]
+        ok = bool(binned)
+        if ok:
+            used_bins.add(binned[0])
+            successes += 1
+            cause = ""
+        else:
+            cause = p.cause or ("place" if p.success_reported else "other")
+            if cause not in CAUSES:
+                cause = "other"
+            if cause == "grasp" and (math.isnan(err_mm) or err_mm > pred_tol * 1e3):
+                cause = "prediction"
+            causes[cause] += 1
+        if p.sent is not None and math.isfinite(err_mm):
+            errs.append(err_mm)
+        if bid is not None and not ok:
+            aimed.setdefault(bid, cause)
+        rows.append({"attempt": p.attempt, "track_id": p.track_id, "bottle": bid, "success": ok,
+                     "reported_success": p.success_reported, "cause": cause, "reason": p.reason,
+                     "sent": p.sent, "result": p.result, "predicted_time": p.predicted_time, "horizon": p.horizon,
+                     "pred_err_mm": None if math.isnan(err_mm) else round(err_mm, 2),
+                     "binned_bottle": binned[0] if ok else None})
+    # every spawned bottle that is not in the bin: why
+    missed: Dict[str, int] = {}
+    end_state = {}
+    if rec.truth:
+        s = rec.truth[-1]
+        end_state = {int(i): int(st) for i, st in zip(s.ids, s.states)}
+    on_belt_at_end = 0
+    seen_in_truth = set()
+    for smp in rec.truth:
+        seen_in_truth.update(int(i) for i in smp.ids)
+    # bottles already there when the recording began (their spawn event came before it)
+    before = sorted(seen_in_truth - set(spawned))
+    spawned = list(spawned) + before
+    audit = {"spawned": len(spawned), "spawned_before_recording": len(before), "in_bin": 0, "missed": 0,
+             "on_belt_or_held_at_end": 0, "unaccounted": 0, "unaccounted_ids": [], "dropped_outside_bin": 0,
+             "dropped_outside_bin_ids": []}
+    for b in spawned:
+        # a bottle once held that is anywhere but in the bin (or still held) was dropped outside it
+        if b in grasped and b not in in_bin_at and last_state.get(b) != GRASPED:
+            audit["dropped_outside_bin"] += 1
+            audit["dropped_outside_bin_ids"].append(int(b))
+        if b in in_bin_at:
+            audit["in_bin"] += 1
+            continue
+        if b not in last_state and b not in end_state and b not in seen_in_truth:
+            # never seen by the simulator's ground truth, no state: where did it go?
+            audit["unaccounted"] += 1
+            audit["unaccounted_ids"].append(int(b))
+            continue
+        st = last_state.get(b, end_state.get(b, ON_BELT))
+        if b in aimed:
+            reason = f"failed pick ({aimed[b]})"
+        elif st == ON_BELT or st == GRASPED:
+            on_belt_at_end += 1
+            audit["on_belt_or_held_at_end"] += 1
+            continue  # still coming: not missed yet
+        elif st == DISCARDED:
+            reason = "not attempted (passed the belt's end)"
+        else:
+            reason = f"not attempted ({STATE_NAMES.get(st, st)})"
+        missed[reason] = missed.get(reason, 0) + 1
+        audit["missed"] += 1
+    attempts = len(picks)
+    passed: Dict[str, int] = {}
+    for _stamp, _tid, why in rec.passed:
+        k = passed_class(why)
+        passed[k] = passed.get(k, 0) + 1
+    sent = [p for p in picks if p.sent is not None]
+    lat = [f.latency for f in rec.frames]
+    report = {
+        "attempts": attempts,
+        "goals_sent": len(sent),
+        "successes": successes,
+        "success_rate": round(successes / attempts, 4) if attempts else 0.0,
+        "picks_per_min": round(successes / (duration / 60.0), 3),
+        "bottles_spawned": len(spawned),
+        "bottles_in_bin": len(in_bin_at),
+        "bottles_on_belt_at_end": on_belt_at_end,
+        "bottles_missed": {"total": int(sum(missed.values())), "reasons": dict(sorted(missed.items()))},
+        "misses_by_cause": causes,
+        "bottles_unaccounted": audit["unaccounted"],
+        "dropped_outside_bin": audit["dropped_outside_bin"],
+        "audit": audit,
+        "controller_passed": dict(sorted(passed.items())),
+        "controller_restarts": max(0, rec.controller_starts - 1),
+        "pred_err_mm_p50": round(_percentile(errs, 50), 2),
+        "pred_err_mm_p90": round(_percentile(errs, 90), 2),
+        "horizon_s_p50": round(_percentile([p.horizon for p in sent], 50), 3),
+        "perception_latency_ms_p50": round(_percentile(lat, 50) * 1e3, 2),
+        "perception_latency_ms_p99": round(_percentile(lat, 99) * 1e3, 2),
+        "sim_seconds": round(duration, 2),
+        "wall_seconds": round(rec.wall_seconds, 2),
+        "real_time_factor": round(duration / rec.wall_seconds, 3) if rec.wall_seconds > 0 else math.nan,
+        "camera_frames_used": len(rec.frames),
+    }
+    if camera is not None and rec.frames:
+        m = idf1(rec.frames, rec.truth, camera)
+        report["idf1"] = round(m["idf1"], 4) if math.isfinite(m["idf1"]) else math.nan
+        report["id_switches"] = m["num_switches"]
+    else:
+        report["idf1"] = math.nan
+    est = [s for _, s, v in rec.belt_estimates if v]
+    report["belt_speed_estimated_p50"] = round(_percentile(est, 50), 4)
+    return {"report": report, "picks": rows}
+
+
+def markdown(report: dict, scenario: dict, files: Dict[str, str]) -> str:
+    r = report
+    lines = ["# Station run", "",
+             f"Scenario: belt {scenario['belt']['speed']:.2f} m/s ({scenario['belt']['shape']}), bottles every "
+             f"{scenario['bottles']['spacing'] * 100:.0f} cm, gripper closing time {scenario['gripper']['closing_time']} s, "
+             f"seed {scenario['seed']}, {r['sim_seconds']:.0f} s of sim time "
+             f"({r['wall_seconds']:.0f} s wall, real-time factor {r['real_time_factor']}).", "",
+             "| figure | value |", "|---|---|"]
+    for k in ("attempts", "successes", "success_rate", "picks_per_min", "bottles_spawned", "bottles_in_bin",
+              "pred_err_mm_p50", "pred_err_mm_p90", "horizon_s_p50", "perception_latency_ms_p50",
+              "perception_latency_ms_p99", "idf1", "belt_speed_estimated_p50", "real_time_factor"):
+        lines.append(f"| {k} | {r.get(k)} |")
+    failed = ", ".join(f"{k} {v}" for k, v in r["misses_by_cause"].items() if v)
+    lines += ["", "Failed picks by cause: " + (failed or "none"),
+              "", "Bottles not in the bin, by reason:"]
+    for k, v in r["bottles_missed"]["reasons"].items():
+        lines.append(f"- {k}: {v}")
+    lines.append(f"- (still on the belt at the end: {r['bottles_on_belt_at_end']})")
+    a = r.get("audit")
+    if a:
+        lines += ["", f"Ground-truth audit: {a['spawned']} spawned = {a['in_bin']} in the bin + {a['missed']} missed + "
+                      f"{a['on_belt_or_held_at_end']} on the belt or held at the end + {a['unaccounted']} unaccounted "
+                      f"{a['unaccounted_ids'] or ''}; dropped outside the bin: {a['dropped_outside_bin']} "
+                      f"{a['dropped_outside_bin_ids'] or ''}".rstrip()]
+    if r.get("controller_passed"):
+        lines += ["", "Bottles the controller let pass (its pick log): " +
+                  ", ".join(f"{k} {v}" for k, v in r["controller_passed"].items())]
+    if r.get("controller_restarts"):
+        lines.append(f"Controller restarts: {r['controller_restarts']}")
+    if files:
+        lines += ["", "Files:"] + [f"- {k}: `{v}`" for k, v in files.items()]
+    return "\n".join(lines) + "\n"
+
+
+def plots(result: dict, rec: Recording, out_dir: str, speed_of=None) -> Dict[str, str]:
+    """PNG plots: picks over time (success/fail), prediction errors, perception latency, belt speed."""
+    import os
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = {}
+    rows = result["picks"]
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    t = [r["result"] - rec.t_start for r in rows]
+    ok = [r["success"] for r in rows]
+    ax[0, 0].step(t, np.cumsum(ok), where="post", label="successes")
+    ax[0, 0].step(t, np.arange(1, len(rows) + 1), where="post", label="attempts")
+    ax[0, 0].set_xlabel("sim time (s)")
+    ax[0, 0].set_title("picks")
+    ax[0, 0].legend()
+    e = [r["pred_err_mm"] for r in rows if r["pred_err_mm"] is not None]
+    ax[0, 1].hist(e, bins=20)
+    ax[0, 1].set_xlabel("prediction error at grasp time (mm)")
+    ax[0, 1].set_title("prediction error")
+    lat = [f.latency * 1e3 for f in rec.frames]
+    ax[1, 0].hist(lat, bins=30)
+    ax[1, 0].set_xlabel("perception latency (ms, image stamp to tracks)")
+    ax[1, 0].set_title("perception latency")
+    if rec.belt_estimates:
+        b = np.array([(s - rec.t_start, v) for s, v, ok_ in rec.belt_estimates if ok_]).reshape(-1, 2)
+        ax[1, 1].plot(b[:, 0], b[:, 1], ".", ms=2, label="estimated from the camera")
+        if speed_of is not None:
+            ts = np.linspace(0, rec.t_end - rec.t_start, 200)
+            ax[1, 1].plot(ts, [abs(speed_of(x)) for x in ts], "-", label="set (scenario)")
+        ax[1, 1].set_xlabel("sim time (s)")
+        ax[1, 1].set_ylabel("m/s")
+        ax[1, 1].set_title("belt speed")
+        ax[1, 1].legend()
+    fig.tight_layout()
+    path = os.path.join(out_dir, "plots.png")
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    files["plots"] = path
+    return files

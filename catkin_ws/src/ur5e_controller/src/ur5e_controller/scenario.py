@@ -1,0 +1,264 @@
+"""Scenarios: yaml files that fix a run of the station (ROS-free).
+
+    seed: 1
+    duration: 300            # sim seconds
+    belt: {speed: 0.10, shape: straight, radius: 0.6, length: 2.0, speed_changes: []}   # [[t, speed], ...]
+    bottles: {spacing: 0.05, spacing_jitter: 0.0, lateral_jitter: 0.02, colors: random}
+    camera: {width: 640, height: 480, rate: 15, mount_tilt_deg: 0}
+    gripper: {closing_time: 0.85}
+    pick: {mode: auto, strategy: wait, horizon: 0}
+    faults:                  # none by default; t: s after the run starts, as belt.speed_changes
+      camera_dropout: []     # [{t, duration}]: no camera frames
+      camera_latency: []     # [{t, duration, latency, jitter: 0, distribution: uniform|gaussian}]
+      gripper_slow: []       # [{t, duration, factor}]: the full stroke takes factor x closing_time
+      lighting: []           # [{t, duration, ambient, diffuse, specular, direction, color}] (any of them)
+      nudge: []              # [{t, x, dy, duration: 0.5}]: the bottle nearest world x pushed dy sideways
+      kill_detector: []      # [t, ...]: the lip detector crashes (SIGKILL) and respawns
+
+Every key is optional (the defaults above) and every unknown key is an error, named with where
+it is; values are checked for type and range. `to_launch_args()` gives the arguments of the
+station's launch files; `fault_requests()` and `detector_kills()` what scripts/station_run.py
+applies during the run (the simulator's sim/inject_fault at the run's start, the kills at their
+times). A fault's `duration` 0 means to the end of the run (nudge: the push's length, 0: 0.5 s);
+docs/simulation.md ("Faults") says what each does.
+"""
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any, Dict, List, Tuple
+
+import yaml
+
+DEFAULTS: Dict[str, Any] = {
+    "seed": 1,
+    "duration": 300.0,
+    "belt": {"speed": 0.10, "shape": "straight", "radius": 0.6, "length": 2.0, "speed_changes": []},
+    "bottles": {"spacing": 0.05, "spacing_jitter": 0.0, "lateral_jitter": 0.02, "colors": "random"},
+    "camera": {"width": 640, "height": 480, "rate": 15.0, "mount_tilt_deg": 0.0},
+    "gripper": {"closing_time": 0.85},
+    "pick": {"mode": "auto", "strategy": "wait", "horizon": 0.0},
+    "faults": {"camera_dropout": [], "camera_latency": [], "gripper_slow": [], "lighting": [], "nudge": [],
+               "kill_detector": []},
+}
+
+# each fault kind's keys besides t and duration: (lo, hi, default; None: required)
+FAULT_PARAMS: Dict[str, Dict[str, tuple]] = {
+    "camera_dropout": {},
+    "camera_latency": {"latency": (0.0, 10.0, None), "jitter": (0.0, 10.0, 0.0)},
+    "gripper_slow": {"factor": (1.0, 20.0, None)},
+    "lighting": {"ambient": (0.0, 2.0, None), "diffuse": (0.0, 2.0, None), "specular": (0.0, 2.0, None)},
+    "nudge": {"x": (-100.0, 100.0, None), "dy": (-0.3, 0.3, None)},
+}
+
+MODES = ("auto", "manual")
+# wait: the arm waits at the grasp pose for the bottle (the original's); follow: it matches the
+# bottle's velocity and grasps moving with it
+STRATEGIES = ("wait", "follow")
+
+
+class ScenarioError(ValueError):
+    """A scenario file is not valid; the message names the key."""
+
+
+def _merge(base: dict, over: dict, where: str) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if k not in base:
+            raise ScenarioError(f"unknown key '{where}{k}' (known: {', '.join(sorted(base))})")
+        if isinstance(base[k], dict):
+            if not isinstance(v, dict):
+                raise ScenarioError(f"'{where}{k}' must be a mapping, got {v!r}")
+            out[k] = _merge(base[k], v, f"{where}{k}.")
+        else:
+            out[k] = v
+    return out
+
+
+def _num(s: dict, path: str, lo: float = -math.inf, hi: float = math.inf, integer: bool = False) -> None:
+    keys = path.split(".")
+    d = s
+    for k in keys[:-1]:
+        d = d[k]
+    v = d[keys[-1]]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and int(v) != v):
+        raise ScenarioError(f"'{path}' must be a{'n integer' if integer else ' number'}, got {v!r}")
+    if not (lo <= v <= hi) or not math.isfinite(v):
+        raise ScenarioError(f"'{path}' = {v} is out of range [{lo}, {hi}]")
+    d[keys[-1]] = int(v) if integer else float(v)
+
+
+def validate(raw: dict) -> dict:
+    """The full scenario (defaults filled in), or ScenarioError."""
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ScenarioError("a scenario is a yaml mapping")
+    s = _merge(DEFAULTS, raw, "")
+    _num(s, "seed", 0, 2 ** 31 - 1, integer=True)
+    _num(s, "duration", 1.0, 86400.0)
+    _num(s, "belt.speed", -1.0, 1.0)
+    _num(s, "belt.radius", 0.2, 5.0)
+    _num(s, "belt.length", 0.5, 10.0)
+    if s["belt"]["shape"] not in ("straight", "arc"):
+        raise ScenarioError(f"'belt.shape' must be straight or arc, got {s['belt']['shape']!r}")
+    ch = s["belt"]["speed_changes"]
+    if not isinstance(ch, list) or not all(isinstance(c, (list, tuple)) and len(c) == 2 for c in ch):
+        raise ScenarioError("'belt.speed_changes' must be a list of [t, speed] pairs")
+    s["belt"]["speed_changes"] = sorted([[float(t), float(v)] for t, v in ch])
+    if any(not (0 <= t and abs(v) <= 1.0) for t, v in s["belt"]["speed_changes"]):
+        raise ScenarioError("'belt.speed_changes': times must be >= 0 and speeds within +-1 m/s")
+    _num(s, "bottles.spacing", 0.045, 2.0)
+    _num(s, "bottles.spacing_jitter", 0.0, 2.0)
+    _num(s, "bottles.lateral_jitter", 0.0, 0.1)
+    c = s["bottles"]["colors"]
+    if not (isinstance(c, str) or isinstance(c, list)):
+        raise ScenarioError(f"'bottles.colors' must be 'random', a colour name or a list, got {c!r}")
+    _num(s, "camera.width", 64, 4096, integer=True)
+    _num(s, "camera.height", 48, 4096, integer=True)
+    _num(s, "camera.rate", 1.0, 120.0)
+    _num(s, "camera.mount_tilt_deg", -30.0, 30.0)
+    _num(s, "gripper.closing_time", 0.05, 5.0)
+    if s["pick"]["mode"] not in MODES:
+        raise ScenarioError(f"'pick.mode' must be one of {MODES}, got {s['pick']['mode']!r}")
+    if s["pick"]["strategy"] not in STRATEGIES:
+        raise ScenarioError(f"'pick.strategy' must be one of {STRATEGIES}, got {s['pick']['strategy']!r}")
+    _num(s, "pick.horizon", 0.0, 30.0)
+    _faults(s["faults"])
+    return s
+
+
+def _fnum(e: dict, key: str, where: str, lo: float, hi: float) -> float:
+    v = e[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ScenarioError(f"'{where}.{key}' must be a number, got {v!r}")
+    if not (math.isfinite(v) and lo <= v <= hi):
+        raise ScenarioError(f"'{where}.{key}' = {v} is out of range [{lo}, {hi}]")
+    return float(v)
+
+
+_FAULT_OTHER = {"camera_latency": ("distribution",), "lighting": ("direction", "color")}   # not numbers
+
+
+def _vec3(e: dict, key: str, where: str, lo: float, hi: float) -> List[float]:
+    v = e[key]
+    if not (isinstance(v, list) and len(v) == 3
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
+        raise ScenarioError(f"'{where}.{key}' must be a list of 3 numbers, got {v!r}")
+    if not all(lo <= x <= hi for x in v):
+        raise ScenarioError(f"'{where}.{key}' components must be within [{lo}, {hi}], got {v}")
+    return [float(x) for x in v]
+
+
+def _fault_entry(kind: str, e: Any, where: str) -> dict:
+    """One fault of the faults section, checked, with its defaults filled in."""
+    if not isinstance(e, dict):
+        raise ScenarioError(f"'{where}' must be a mapping such as {{t: 10, ...}}, got {e!r}")
+    known = ("t", "duration") + tuple(FAULT_PARAMS[kind]) + _FAULT_OTHER.get(kind, ())
+    unknown = sorted(set(e) - set(known))
+    if unknown:
+        raise ScenarioError(f"unknown key '{where}.{unknown[0]}' (known: {', '.join(known)})")
+    if "t" not in e:
+        raise ScenarioError(f"'{where}' needs 't' (s after the run starts)")
+    c = {"t": _fnum(e, "t", where, 0.0, 1e7), "duration": _fnum(e, "duration", where, 0.0, 1e7) if "duration" in e else 0.0}
+    for k, (lo, hi, default) in FAULT_PARAMS[kind].items():
+        if k in e:
+            c[k] = _fnum(e, k, where, lo, hi)
+        elif default is not None:
+            c[k] = default
+        elif kind != "lighting":   # lighting: any of its keys
+            raise ScenarioError(f"'{where}' needs '{k}'")
+    if kind == "camera_latency":
+        c["distribution"] = e.get("distribution", "uniform")
+        if c["distribution"] not in ("uniform", "gaussian"):
+            raise ScenarioError(f"'{where}.distribution' must be uniform or gaussian, got {c['distribution']!r}")
+    if kind == "lighting":
+        if "direction" in e:
+            c["direction"] = _vec3(e, "direction", where, -1e3, 1e3)
+            if not any(abs(x) > 1e-6 for x in c["direction"]):
+                raise ScenarioError(f"'{where}.direction' must not be the zero vector")
+        if "color" in e:
+            c["color"] = _vec3(e, "color", where, 0.0, 1.0)
+        if len(c) == 2:
+            raise ScenarioError(f"'{where}' needs at least one of ambient, diffuse, specular, direction, color")
+    if kind == "nudge" and abs(c["dy"]) < 1e-3:
+        raise ScenarioError(f"'{where}.dy' = {c['dy']} m is too small to be a push (at least 0.001)")
+    return c
+
+
+def _faults(f: dict) -> None:
+    """Check the faults section in place: entries sorted by t, defaults filled in."""
+    kills = f["kill_detector"]
+    if not isinstance(kills, list) or any(isinstance(t, bool) or not isinstance(t, (int, float)) for t in kills):
+        raise ScenarioError(f"'faults.kill_detector' must be a list of times (s), got {kills!r}")
+    if any(not (math.isfinite(t) and t >= 0) for t in kills):
+        raise ScenarioError("'faults.kill_detector': times must be finite and >= 0")
+    f["kill_detector"] = sorted(float(t) for t in kills)
+    for kind in FAULT_PARAMS:
+        entries = f[kind]
+        if not isinstance(entries, list):
+            raise ScenarioError(f"'faults.{kind}' must be a list of {{t: ..., ...}} mappings, got {entries!r}")
+        f[kind] = sorted((_fault_entry(kind, e, f"faults.{kind}[{i}]") for i, e in enumerate(entries)),
+                         key=lambda c: c["t"])
+
+
+def load(path: str) -> dict:
+    try:
+        with open(path) as f:
+            raw = yaml.safe_load(f)
+    except OSError as e:
+        raise ScenarioError(f"cannot read scenario {path}: {e}") from e
+    except yaml.YAMLError as e:
+        raise ScenarioError(f"{path} is not valid yaml: {e}") from e
+    try:
+        return validate(raw)
+    except ScenarioError as e:
+        raise ScenarioError(f"{path}: {e}") from e
+
+
+def speed_at(s: dict, t: float) -> float:
+    """The belt speed the scenario sets at sim time t."""
+    v = s["belt"]["speed"]
+    for tc, vc in s["belt"]["speed_changes"]:
+        if t >= tc:
+            v = vc
+    return v
+
+
+def to_launch_args(s: dict) -> Dict[str, Any]:
+    """Arguments of ur5e_pybullet/launch/station.launch for this scenario."""
+    b, bt, cam = s["belt"], s["bottles"], s["camera"]
+    colors = bt["colors"]
+    return {
+        "seed": s["seed"],
+        "belt_speed": b["speed"], "belt_shape": b["shape"], "belt_radius": b["radius"], "belt_length": b["length"],
+        "bottle_spacing": bt["spacing"], "spacing_jitter": bt["spacing_jitter"], "lateral_jitter": bt["lateral_jitter"],
+        "bottle_colors": colors if isinstance(colors, str) else "[" + ", ".join(map(str, colors)) + "]",
+        "camera_width": cam["width"], "camera_height": cam["height"], "camera_rate": cam["rate"],
+        "camera_tilt": math.radians(cam["mount_tilt_deg"]),
+        "gripper_closing_time": s["gripper"]["closing_time"],
+    }
+
+
+def dump(s: dict) -> str:
+    return yaml.safe_dump(s, sort_keys=False)
+
+
+def changes(s: dict) -> List[List[float]]:
+    return s["belt"]["speed_changes"]
+
+
+def fault_requests(s: dict) -> List[Tuple[str, float, float, dict]]:
+    """The simulator faults of the scenario as (kind, t, duration, params), t in s after the run
+    starts, sorted by t: what scripts/station_run.py sends to sim/inject_fault (start = run start
+    + t, params as yaml)."""
+    out = []
+    for kind in FAULT_PARAMS:
+        for e in s["faults"][kind]:
+            out.append((kind, e["t"], e["duration"], {k: v for k, v in e.items() if k not in ("t", "duration")}))
+    return sorted(out, key=lambda r: r[1])
+
+
+def detector_kills(s: dict) -> List[float]:
+    """Times (s after the run starts) at which the runner kills the lip detector."""
+    return list(s["faults"]["kill_detector"])

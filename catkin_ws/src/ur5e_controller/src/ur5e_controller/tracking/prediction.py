@@ -1,0 +1,494 @@
+"""Where a tracked bottle will be, and when (ROS-free).
+
+Every predictor answers ``predict(track, horizon=x)`` (x s after the track's last detection) or
+``predict(track, stamp=T)`` (at an absolute stamp) with a :class:`Prediction`: the position (3,)
+in the tracker's frame, the stamp at which the bottle is there, the method and a status saying
+what the prediction rests on. ``update(tracks, belt, stamp)`` gives a predictor the current tracks
+(and finished ones, for the trajectory analog) and the belt velocity estimate once per frame.
+
+* :class:`ConstantVelocityPredictor`: least-squares line through the track's recent
+  detections; its velocity is fused (inverse-covariance weighting) with the belt velocity
+  estimate, which is much more precise for a bottle seen only a few times.
+* :class:`TrajectoryAnalogPredictor` (the original's method): an earlier bottle that passed
+  (within max_offset) where this one is now shows where this one will be: its trajectory,
+  translated by the offset between the two, x seconds after it was here.
+* :class:`ArcPredictor`: concentric circles (one centre, a radius per bottle) fitted to the
+  recent detections of all tracks (algebraic fit, then geometric least squares), angular
+  velocity pooled across bottles; a bottle then moves on its own circle at that rate.
+* :class:`BeltMotionPredictor`: the belt's rigid motion (the virtual encoder's twist) applied to
+  the track's position: straight and curved belts alike.
+
+Scarce data: one detection and no belt estimate: not predictable (status "not enough data");
+one detection with a belt estimate: the belt velocity; a short history without a belt
+estimate: its own constant velocity; the trajectory analog with no earlier bottle nearby and
+the arc fit without enough curvature or data fall back to constant velocity (saying so).
+"""
+from __future__ import annotations
+
+import abc
+import bisect
+import itertools
+import math
+from dataclasses import dataclass, field
+from typing import Dict, Iterable, List, Optional, Sequence
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .belt_velocity import BeltVelocity
+from .tracks import Track
+
+OK = "ok"
+NOT_ENOUGH_DATA = "not enough data"
+
+
+@dataclass
+class Prediction:
+    """position (3,) m (NaN if not ok), stamp (s) when the bottle is there, horizon (s after its
+    last detection), method, status ("ok" or what it fell back to), ok."""
+
+    position: np.ndarray
+    stamp: float
+    horizon: float
+    method: str
+    status: str
+    ok: bool = True
+    info: dict = field(default_factory=dict)
+
+
+def _target(track: Track, horizon: Optional[float], stamp: Optional[float]):
+    t_last = track.last_seen
+    if (horizon is None) == (stamp is None):
+        raise ValueError("give exactly one of horizon (s after the last detection) and stamp (absolute, s)")
+    T = t_last + float(horizon) if stamp is None else float(stamp)
+    if not math.isfinite(T):
+        raise ValueError("prediction stamp must be finite")
+    return t_last, T
+
+
+def _fail(method, T, t_last, status=NOT_ENOUGH_DATA) -> Prediction:
+    return Prediction(np.full(3, np.nan), T, T - t_last, method, status, ok=False)
+
+
+class Predictor(abc.ABC):
+    name = "predictor"
+
+    def __init__(self):
+        self.belt: Optional[BeltVelocity] = None
+
+    def update(self, tracks: Iterable[Track] = (), belt: Optional[BeltVelocity] = None, stamp: Optional[float] = None) -> None:
+        self.belt = belt
+
+    @abc.abstractmethod
+    def predict(self, track: Track, horizon: Optional[float] = None, stamp: Optional[float] = None) -> Prediction:
+        ...
+
+    def predict_many(self, tracks: Sequence[Track], horizon: Optional[float] = None,
+                     stamp: Optional[float] = None) -> List[Prediction]:
+        """predict() for every track (the same horizon after each one's last detection, or the
+        same absolute stamp)."""
+        return [self.predict(t, horizon=horizon, stamp=stamp) for t in tracks]
+
+    def _belt_ok(self) -> bool:
+        return self.belt is not None and self.belt.valid and self.belt.motion is not None
+
+
+class ConstantVelocityPredictor(Predictor):
+    """Args: window (s of the track's history used), max_points, sigma_floor (m, the smallest
+    position noise assumed), use_belt (fuse the belt velocity estimate)."""
+
+    name = "constant_velocity"
+
+    def __init__(self, window: float = 2.0, max_points: int = 60, sigma_floor: float = 0.0003, use_belt: bool = True):
+        super().__init__()
+        self.window, self.max_points = float(window), int(max_points)
+        self.sigma_floor, self.use_belt = float(sigma_floor), bool(use_belt)
+
+    def update(self, tracks=(), belt=None, stamp=None):
+        super().update(tracks, belt, stamp)
+        self._Ib = None
+        if self.use_belt and self._belt_ok():
+            cb = self.belt.velocity_cov
+            if not np.all(np.isfinite(cb)):
+                cb = np.eye(2) * 1e-4
+            self._Ib = np.linalg.inv(cb + np.eye(2) * 1e-12)
+
+    def velocity(self, track: Track):
+        """(t_bar, p_bar (3,), v (2,), status) or None: the fit behind a prediction."""
+        t, p = track.measured_arrays(since=track.last_seen - self.window, max_points=self.max_points)
+        n = len(t)
+        if n == 0:
+            return None
+        tb = float(t.sum()) / n
+        pb = p.sum(axis=0) / n
+        Ib = getattr(self, "_Ib", None) if self._belt_ok() else None
+        vo = None
+        if n >= 2:
+            dtv = t - tb
+            S = float(dtv @ dtv)
+            if S > 0 and t[-1] > t[0]:      # (detections at one stamp: S is rounding, not a time span)
+                q = p[:, :2] - pb[:2]
+                vo = (dtv @ q) / S
+                if n > 2:
+                    res = q - np.outer(dtv, vo)
+                    sig2 = float((res * res).sum()) / (2 * (n - 2))
+                else:
+                    sig2 = 0.0
+                io = S / max(sig2, self.sigma_floor ** 2)     # own velocity information (isotropic)
+        if Ib is not None:
+            mo = self.belt.motion
+            dx, dy = pb[0] - mo.ref[0], pb[1] - mo.ref[1]
+            vb = np.array([mo.v_ref[0] - mo.omega * dy, mo.v_ref[1] + mo.omega * dx])
+            if vo is None:
+                return tb, pb, vb, "belt velocity only"
+            a, b, c, d = Ib[0, 0] + io, Ib[0, 1], Ib[1, 0], Ib[1, 1] + io
+            rx = io * vo[0] + Ib[0, 0] * vb[0] + Ib[0, 1] * vb[1]
+            ry = io * vo[1] + Ib[1, 0] * vb[0] + Ib[1, 1] * vb[1]
+            det = a * d - b * c
+            return tb, pb, np.array([(d * rx - b * ry) / det, (a * ry - c * rx) / det]), OK
+        if vo is None:
+            return None
+        return tb, pb, vo, "own history only"
+
+    def predict_many(self, tracks, horizon=None, stamp=None) -> List[Prediction]:
+        """Vectorised over the tracks (the same numbers as predict(), one pass of numpy)."""
+        tracks = list(tracks)
+        if not tracks:
+            return []
+        targets = [_target(t, horizon, stamp) for t in tracks]
+        sl = []
+        for t in tracks:
+            i = bisect.bisect_left(t._mt, t.last_seen - self.window)
+            sl.append(max(i, len(t._mt) - self.max_points) if self.max_points else i)
+        n = np.array([len(t._mt) - i for t, i in zip(tracks, sl)])
+        tot = int(n.sum())
+        starts = np.concatenate([[0], np.cumsum(n)[:-1]])       # the tracks' rows are contiguous
+        g = np.repeat(np.arange(len(tracks)), n)
+        # rows: t, x, y, z
+        X = np.empty((tot, 4))
+        X[:, 0] = np.fromiter(itertools.chain.from_iterable(t._mt[i:] for t, i in zip(tracks, sl)), float, tot)
+        X[:, 1:] = np.array(list(itertools.chain.from_iterable(t._mp[i:] for t, i in zip(tracks, sl))))
+        mean = np.add.reduceat(X, starts, axis=0) / n[:, None]
+        tb, pb = mean[:, 0], mean[:, 1:]
+        D = X - mean[g]                                         # dt, dx, dy, dz about the means
+        dtv = D[:, 0]
+        M = np.add.reduceat(D[:, :3] * dtv[:, None], starts, axis=0)   # S, sum dt dx, sum dt dy
+        S = M[:, 0]
+        q = D[:, 1:3]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            vo = M[:, 1:3] / S[:, None]
+            res = q - dtv[:, None] * vo[g]
+            sig2 = np.where(n > 2, np.add.reduceat((res * res).sum(axis=1), starts) / (2 * np.maximum(n - 2, 1)), 0.0)
+            io = S / np.maximum(sig2, self.sigma_floor ** 2)
+        own = (n >= 2) & (S > 0) & (X[starts + n - 1, 0] > X[starts, 0])     # a time span, not rounding
+        Ib = getattr(self, "_Ib", None) if self._belt_ok() else None
+        v = np.where(own[:, None], vo, np.nan)
+        status = np.where(own, "own history only", NOT_ENOUGH_DATA).astype(object)
+        if Ib is not None:
+            mo = self.belt.motion
+            vb = np.stack([mo.v_ref[0] - mo.omega * (pb[:, 1] - mo.ref[1]), mo.v_ref[1] + mo.omega * (pb[:, 0] - mo.ref[0])],
+                          axis=1)
+            iw = np.where(own, io, 0.0)
+            a, b, c, d = Ib[0, 0] + iw, np.full(len(iw), Ib[0, 1]), np.full(len(iw), Ib[1, 0]), Ib[1, 1] + iw
+            vo0 = np.where(own[:, None], vo, 0.0)
+            rx = iw * vo0[:, 0] + Ib[0, 0] * vb[:, 0] + Ib[0, 1] * vb[:, 1]
+            ry = iw * vo0[:, 1] + Ib[1, 0] * vb[:, 0] + Ib[1, 1] * vb[:, 1]
+            det = a * d - b * c
+            v = np.stack([(d * rx - b * ry) / det, (a * ry - c * rx) / det], axis=1)
+            status = np.where(own, OK, "belt velocity only").astype(object)
+        Tt = np.array([T for _, T in targets])
+        pos = pb.copy()
+        pos[:, :2] += v * (Tt - tb)[:, None]
+        out = []
+        for k, (t_last, T) in enumerate(targets):
+            if status[k] == NOT_ENOUGH_DATA:
+                out.append(_fail(self.name, T, t_last))
+            else:
+                out.append(Prediction(pos[k], T, T - t_last, self.name, status[k], True, {"velocity": v[k]}))
+        return out
+
+    def predict(self, track, horizon=None, stamp=None) -> Prediction:
+        t_last, T = _target(track, horizon, stamp)
+        fit = self.velocity(track)
+        if fit is None:
+            return _fail(self.name, T, t_last)
+        tb, pb, v, status = fit
+        pos = pb.copy()
+        pos[:2] += v * (T - tb)
+        return Prediction(pos, T, T - t_last, self.name, status, True, {"velocity": v})
+
+
+class BeltMotionPredictor(Predictor):
+    """The belt's rigid motion (the virtual encoder's twist) applied to the track's position,
+    itself the mean of its recent detections each carried to the last one's stamp by that motion.
+    Falls back to constant velocity without a belt estimate."""
+
+    name = "belt_motion"
+
+    def __init__(self, window: float = 2.0, max_points: int = 60):
+        super().__init__()
+        self.window, self.max_points = float(window), int(max_points)
+        self._cv = ConstantVelocityPredictor(window, max_points)
+
+    def update(self, tracks=(), belt=None, stamp=None):
+        super().update(tracks, belt, stamp)
+        self._cv.update(tracks, belt, stamp)
+
+    def predict(self, track, horizon=None, stamp=None) -> Prediction:
+        t_last, T = _target(track, horizon, stamp)
+        if not self._belt_ok():
+            p = self._cv.predict(track, stamp=T)
+            p.method, p.status = self.name, f"fallback: constant velocity ({p.status})" if p.ok else p.status
+            return p
+        t, p = track.measured_arrays(since=t_last - self.window, max_points=self.max_points)
+        now = self.belt.motion.displace(p[:, :2], t_last - t).mean(axis=0)
+        xy = self.belt.motion.displace(now[None], T - t_last)[0]
+        return Prediction(np.array([xy[0], xy[1], p[:, 2].mean()]), T, T - t_last, self.name, OK, True)
+
+
+class TrajectoryAnalogPredictor(Predictor):
+    """The original's method: translate an earlier bottle's trajectory.
+
+    Args:
+        max_offset: m; an earlier bottle must have passed this close to where the track is now.
+        smooth: detections used for each local line fit (noise).
+        min_reference_points: detections an earlier track needs.
+        library_size: most recent earlier tracks kept as references.
+    """
+
+    name = "trajectory_analog"
+
+    def __init__(self, max_offset: float = 0.05, smooth: int = 5, min_reference_points: int = 5, library_size: int = 60):
+        super().__init__()
+        self.max_offset, self.smooth = float(max_offset), max(2, int(smooth))
+        self.min_reference_points, self.library_size = int(min_reference_points), int(library_size)
+        self._library: Dict[int, Track] = {}
+        self._cache: Dict[int, tuple] = {}
+        self._cv = ConstantVelocityPredictor()
+
+    def update(self, tracks=(), belt=None, stamp=None):
+        super().update(tracks, belt, stamp)
+        self._cv.update(tracks, belt, stamp)
+        for t in tracks:
+            if t.confirmed and t.hits >= self.min_reference_points:
+                self._library[t.uid if t.uid >= 0 else id(t)] = t
+        if len(self._library) > self.library_size:
+            keep = sorted(self._library.items(), key=lambda kv: kv[1].created)[-self.library_size:]
+            self._library = dict(keep)
+            self._cache = {k: v for k, v in self._cache.items() if k in self._library}
+
+    def _arrays(self, key, tr: Track):
+        c = self._cache.get(key)
+        if c is not None and c[0] == len(tr.history):
+            return c[1], c[2]
+        t, p = tr.measured_arrays()
+        self._cache[key] = (len(tr.history), t, p)
+        return t, p
+
+    @staticmethod
+    def _local(t, p, at, k):
+        """Position (3,) and velocity (3,) at time `at` from a line through the k detections nearest `at`."""
+        idx = np.argsort(np.abs(t - at))[:k]
+        tt, pp = t[idx], p[idx]
+        tb = tt.mean()
+        pb = pp.mean(axis=0)
+        S = float(((tt - tb) ** 2).sum())
+        v = ((tt - tb) @ (pp - pb)) / S if S > 0 else np.zeros(3)
+        return pb + v * (at - tb), v
+
+    def predict(self, track, horizon=None, stamp=None) -> Prediction:
+        t_last, T = _target(track, horizon, stamp)
+        tq, pq = track.measured_arrays(max_points=self.smooth)
+        if len(tq) == 0:
+            return _fail(self.name, T, t_last)
+        if len(tq) >= 2:
+            here, _ = self._local(tq, pq, t_last, self.smooth)
+        else:
+            here = pq[-1]
+        x = T - t_last
+        best = None
+        for key, ref in self._library.items():
+            if ref is track or ref.created >= track.created:
+                continue
+            tr, pr = self._arrays(key, ref)
+            if len(tr) < self.min_reference_points:
+                continue
+            d = np.hypot(pr[:, 0] - here[0], pr[:, 1] - here[1])
+            i = int(np.argmin(d))
+            if d[i] > self.max_offset:
+                continue
+            q0, v0 = self._local(tr, pr, tr[i], self.smooth)
+            vv = float(v0[:2] @ v0[:2])
+            tau = tr[i] + (float((here - q0)[:2] @ v0[:2]) / vv if vv > 0 else 0.0)
+            delta = here - self._local(tr, pr, tau, self.smooth)[0]
+            target = tau + x
+            beyond = max(0.0, target - tr[-1])
+            if beyond == 0.0:
+                q, _ = self._local(tr, pr, target, self.smooth)
+            else:
+                # past the earlier bottle's last detection: carry on with the belt's velocity
+                # there (or that bottle's own over its last detections)
+                qe, ve = self._local(tr, pr, tr[-1], 3 * self.smooth)
+                if self._belt_ok():
+                    ve = self.belt.velocity_at(qe[None])[0]
+                q = qe + ve * beyond
+            score = (beyond, -ref.created)
+            if best is None or score < best[0]:
+                best = (score, q + delta, ref.id, beyond, float(np.hypot(*delta[:2])))
+        if best is None:
+            p = self._cv.predict(track, stamp=T)
+            p.method = self.name
+            p.status = f"fallback: constant velocity ({p.status}; no earlier bottle passed here)" if p.ok else p.status
+            return p
+        _, pos, rid, beyond, off = best
+        status = OK if beyond == 0.0 else f"extrapolated {beyond:.2f} s past the earlier bottle's last detection"
+        pos = pos.copy()
+        pos[2] = pq[:, 2].mean()
+        return Prediction(pos, T, x, self.name, status, True, {"reference": rid, "offset": off, "extrapolated": beyond})
+
+
+@dataclass
+class ArcModel:
+    """Fitted belt arc: centre (2,), radius (mean over the bottles, m), omega (rad/s),
+    rms (m, geometric residual), n_points, n_tracks, span (rad of arc covered), stamp."""
+
+    centre: np.ndarray
+    radius: float
+    omega: float
+    rms: float
+    n_points: int
+    n_tracks: int
+    span: float
+    stamp: float
+
+
+class ArcPredictor(Predictor):
+    """Circular-arc prediction (see the module docstring).
+
+    Args:
+        window: s of track history pooled for the fit.
+        max_points_per_track: subsampling of each track's detections for the fit.
+        min_points: pooled detections needed.
+        max_radius: m; a fitted radius above this means a straight belt (fall back to CV).
+        min_span: rad of arc the pooled detections must cover.
+        refit_period: s between fits (update() refits when due).
+        track_window: s of the predicted track's own history used for its radius and phase.
+    """
+
+    name = "arc"
+
+    def __init__(self, window: float = 6.0, max_points_per_track: int = 30, min_points: int = 12, max_radius: float = 10.0,
+                 min_span: float = 0.05, refit_period: float = 0.5, track_window: float = 2.0):
+        super().__init__()
+        self.window, self.max_points_per_track = float(window), int(max_points_per_track)
+        self.min_points, self.max_radius = int(min_points), float(max_radius)
+        self.min_span, self.refit_period, self.track_window = float(min_span), float(refit_period), float(track_window)
+        self.model: Optional[ArcModel] = None
+        self.reason = "no fit yet"
+        self._last_fit = -math.inf
+        self._cv = ConstantVelocityPredictor()
+
+    def update(self, tracks=(), belt=None, stamp=None):
+        super().update(tracks, belt, stamp)
+        self._cv.update(tracks, belt, stamp)
+        tracks = list(tracks)
+        if stamp is None:
+            stamp = max((t.last_seen for t in tracks), default=-math.inf)
+        if stamp - self._last_fit >= self.refit_period:
+            self._last_fit = stamp
+            self.model = self.fit(tracks, stamp)
+
+    def fit(self, tracks, stamp: float) -> Optional[ArcModel]:
+        pts, ts, grp = [], [], []
+        k = 0
+        for tr in tracks:
+            if not tr.confirmed:
+                continue
+            t, p = tr.measured_arrays(since=stamp - self.window)
+            if len(t) < 2:
+                continue
+            if len(t) > self.max_points_per_track:
+                sel = np.linspace(0, len(t) - 1, self.max_points_per_track).round().astype(int)
+                t, p = t[sel], p[sel]
+            pts.append(p[:, :2])
+            ts.append(t)
+            grp.append(np.full(len(t), k))
+            k += 1
+        if k == 0 or sum(len(t) for t in ts) < self.min_points:
+            self.reason = "not enough detections for an arc fit"
+            return None
+        P, Tt, G = np.concatenate(pts), np.concatenate(ts), np.concatenate(grp)
+        mu = P.mean(axis=0)
+        Q = P - mu
+        # algebraic (Kasa) fit of concentric circles: |q|^2 = 2 c.q + e_k
+        A = np.zeros((len(Q), 2 + k))
+        A[:, 0:2] = 2.0 * Q
+        A[np.arange(len(Q)), 2 + G] = 1.0
+        b = (Q * Q).sum(axis=1)
+        sol, *_ = np.linalg.lstsq(A, b, rcond=None)
+        c0 = sol[:2]
+        r2 = sol[2:] + c0 @ c0
+        if not np.all(np.isfinite(sol)) or np.any(r2 <= 0) or math.sqrt(float(r2.mean())) > 50 * self.max_radius:
+            self.reason = "no curvature (straight belt)"
+            return None
+        r0 = np.sqrt(r2)
+
+        def fun(x):
+            return np.hypot(Q[:, 0] - x[0], Q[:, 1] - x[1]) - x[2:][G]
+
+        def jac(x):
+            dq = Q - x[:2]
+            n = np.hypot(dq[:, 0], dq[:, 1])[:, None]
+            Jm = np.zeros((len(Q), 2 + k))
+            Jm[:, :2] = -dq / n
+            Jm[np.arange(len(Q)), 2 + G] = -1.0
+            return Jm
+
+        res = least_squares(fun, np.concatenate([c0, r0]), jac=jac, method="lm", xtol=1e-12, ftol=1e-12)
+        c, radii = res.x[:2], res.x[2:]
+        R = float(np.mean(radii))
+        if not np.isfinite(R) or R > self.max_radius:
+            self.reason = f"no curvature (fitted radius {R:.1f} m: straight belt)"
+            return None
+        ang = np.arctan2(Q[:, 1] - c[1], Q[:, 0] - c[0])
+        num = den = 0.0
+        for g in range(k):
+            sel = G == g
+            th = np.unwrap(ang[sel])
+            tt = Tt[sel]
+            dtt = tt - tt.mean()
+            num += float(dtt @ (th - th.mean()))
+            den += float(dtt @ dtt)
+        # the arc covered, over all tracks (angles relative to their mean direction)
+        mean_dir = math.atan2(float(np.sin(ang).mean()), float(np.cos(ang).mean()))
+        rel = (ang - mean_dir + np.pi) % (2 * np.pi) - np.pi
+        span = float(rel.max() - rel.min())
+        if span < self.min_span or den <= 0:
+            self.reason = f"the detections cover too little arc ({span:.3f} rad)"
+            return None
+        rms = float(np.sqrt(np.mean(res.fun ** 2)))
+        self.reason = "ok"
+        return ArcModel(c + mu, R, num / den, rms, len(Q), k, span, stamp)
+
+    def predict(self, track, horizon=None, stamp=None) -> Prediction:
+        t_last, T = _target(track, horizon, stamp)
+        m = self.model
+        if m is None:
+            p = self._cv.predict(track, stamp=T)
+            p.method = self.name
+            p.status = f"fallback: constant velocity ({self.reason})" if p.ok else p.status
+            return p
+        t, p = track.measured_arrays(since=t_last - self.track_window)
+        if len(t) == 0:
+            return _fail(self.name, T, t_last)
+        d = p[:, :2] - m.centre
+        r = float(np.hypot(d[:, 0], d[:, 1]).mean())
+        th = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+        # phase at the mean stamp given the pooled angular velocity
+        th0 = float(np.mean(th - m.omega * (t - t.mean())))
+        a = th0 + m.omega * (T - t.mean())
+        pos = np.array([m.centre[0] + r * math.cos(a), m.centre[1] + r * math.sin(a), p[:, 2].mean()])
+        return Prediction(pos, T, T - t_last, self.name, OK, True, {"radius": r, "centre": m.centre.copy(), "omega": m.omega})
+
+
+PREDICTORS = {c.name: c for c in (ConstantVelocityPredictor, TrajectoryAnalogPredictor, ArcPredictor, BeltMotionPredictor)}

@@ -1,0 +1,6 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(ur5e_description)
+find_package(catkin REQUIRED)
+catkin_package()
+install(DIRECTORY config launch urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(PROGRAMS scripts/xacro DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -1,0 +1,6 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(ur5e_motion)
+find_package(catkin REQUIRED)
+catkin_python_setup()
+catkin_package()
+install(DIRECTORY config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

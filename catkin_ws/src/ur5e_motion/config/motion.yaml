@@ -1,0 +1,55 @@
+# The movement server's configuration (ur5e_controller movement_node loads it; the benchmark and
+# tests read it too). Lengths in m, angles in rad, times in s.
+planning_frame: base                 # frames of goals are transformed into this one (the DH base)
+tcp_link: gripper_tcp                # what goals position: the centre between the finger pads
+# home: the observation pose (camera ~0.30 m above the bottle lips over the belt's centre line,
+# looking down); the simulator starts there (ur5e_pybullet/config/sim.yaml initial_joints)
+home_joints: [1.6040, -1.4548, 1.0207, -1.1367, -1.5708, -1.5376]
+# tool orientation for picking and placing, in world: roll pitch yaw of the TCP frame. (pi, 0,
+# pi/2): z straight down, x (the fingers' closing direction) along world +y, across the belt
+tool_rpy_world: [3.141592653589793, 0.0, 1.5707963267948966]
+grasp:
+  approach_height: 0.08              # above the grasp pose, reached in joint space, then straight down
+  depth: 0.012                       # TCP this far below the lip's top: the pads enclose lip and neck
+  lift_height: 0.18                  # straight up after the close: the held bottle's bottom then clears
+                                     # its neighbours' lips (0.12 left it among their necks on the way home)
+  effort: 100.0                      # N, gripper force
+  hold_min_gap: 0.005                # m: a close that ends below this gap held nothing
+  hold_max_gap: 0.045                # m: fingers at rest between the two hold a bottle (lips 20-30 mm);
+                                     # wider is open (the place leaves release_gap)
+place:                               # TCP position over the drop-off bin (the gripper opens there)
+  frame_id: world
+  xyz: [0.55, 0.0, 1.05]              # high: on the way from home the held bottle's bottom stays >= 3 cm
+                                     # above the lips on the belt (at 0.80 it swept through them); it drops into the bin
+cartesian_limits:                    # straight-line segments (approach, descend, lift)
+  max_velocity: 0.6
+  max_acceleration: 4.0
+  max_jerk: 40.0
+velocity_scaling: 1.0                # (0, 1], like MoveIt's
+acceleration_scaling: 1.0
+trajectory_dt: 0.02                  # s between the points sent to the arm
+collision_margin: 0.005              # m: closer than this to the station is a collision
+gripper_open_gap: 0.085              # m: open before a pick
+release_gap: 0.060                   # m: opened this far to let a bottle go (faster than fully)
+follow:                              # picking while moving with the bottle (ur5e_motion.follow; the original's 5.4)
+  # intercept: the joint-space approach ends above the bottle already moving with it (no dwell,
+  # no speed ramp); match: it ends at rest ahead of the bottle, then the TCP ramps up to the
+  # belt's speed (the first design: the grasp is about speed / acceleration later, 0.33 s at 0.3 m/s).
+  # Latest bottle x (world) at planning time that still fits the arm's reach, from the home pose
+  # (these defaults; lip contact after 0.65 s / the 2F-85's full 0.85 s close; 0.02 m steps):
+  #   intercept: 0.2 m/s +0.18 / +0.14, 0.3 m/s -0.04 / -0.10, 0.4 m/s -0.28 / -0.36, 0.5 m/s -0.48 / -0.56
+  #   match:     0.2 m/s +0.14 / +0.10, 0.3 m/s -0.14 / -0.20, 0.4 m/s -0.44 / -0.52, 0.5 m/s -0.74 / -0.82
+  #   (match with the earlier defaults, 0.08 / 0.40 s down, 0.12 / 0.45 s up, 1.5 m/s^2, 0.15 s: -0.30 / -0.34 at 0.3 m/s)
+  # The camera sees the belt over x = -0.32 .. 0.02 only: the follow fits up to about 0.3 m/s.
+  mode: intercept                    # intercept | match
+  acceleration: 1.0                  # m/s^2, mean of the smooth speed ramps along the belt (T = speed / this; peak 1.875x): the stop
+                                     # after the lift (and match's ramp up); its joint accelerations near the reach's end limit how far
+                                     # downstream the follow may end: 1.0 reaches furthest (1.5: 0.06 m less at 0.3 m/s, 3.0: 0.16 m)
+  approach_height: 0.03              # above the grasp pose at the follow's start (null: grasp.approach_height): the pads' lower edges
+                                     # (20 mm below the TCP) 2 mm below the lip's top, either side of it; 0.04 in 0.2 s: accelerations too high
+  descend_time: 0.20                 # s, smooth descent to the grasp pose, moving with the bottle
+  hold_margin: 0.10                  # s held at the grasp pose after the gripper's closing time, then lifted
+  lift_time: 0.35                    # s, smooth rise, still moving with the bottle (0.25 with lift_height 0.06: accelerations too high)
+  lift_height: 0.06                  # above the grasp pose (null: grasp.lift_height); the home motion then lifts further
+  start_margin: 0.05                 # s beyond the time-optimal approach (intercept: the approach is that much slower; match: at rest)
+  dt: 0.02                           # s between the follow's samples

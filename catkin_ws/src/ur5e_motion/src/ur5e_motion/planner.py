@@ -1,0 +1,120 @@
+"""Pick and place motions of the station: what MoveIt's MoveGroupInterface did for the original
+(plan to a pose, know the plan's duration, scale the speed), ROS-free.
+
+All positions are TCP positions (the centre between the finger pads) in the planning frame (the
+robot's `base`); the tool's orientation is fixed in the world (motion.yaml: straight down, the
+fingers closing across the belt). A pick is: a joint-space motion to a point `approach_height`
+above the grasp point, then a straight line down to it (TCP `grasp_depth` below the lip's top,
+so the pads enclose lip and neck); after the close, a straight line up and a joint motion home.
+A place is a joint motion to the place point; after the open, the same lift and home.
+Every plan is collision-checked against the station when a checker is given.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .collision import CollisionChecker
+from .config import MotionConfig, PlanningLimits, rpy_matrix
+from .errors import UnreachableError
+from .kinematics import UR5eKinematics
+from .trajectory import JointTrajectory, PlanningError, cartesian_line, joint_motion
+
+
+@dataclass
+class PickPlan:
+    """The motion to the grasp pose: `trajectory` ends there; grasp_q its last joints."""
+
+    trajectory: JointTrajectory
+    grasp_q: np.ndarray
+    grasp_tcp: np.ndarray     # (3,) planning frame
+
+    @property
+    def duration(self) -> float:
+        return self.trajectory.duration
+
+
+class MotionPlanner:
+    """Args:
+        kin: kinematics with the TCP as tool (cfg.tool_transform()).
+        limits: planning limits. cfg: motion.yaml.
+        T_world_plan: pose (4, 4) of the planning frame in the world (for the tool's orientation
+            and "up").
+        checker: collision checker, or None (no checks).
+    """
+
+    def __init__(self, kin: UR5eKinematics, limits: PlanningLimits, cfg: MotionConfig,
+                 T_world_plan: np.ndarray, checker: Optional[CollisionChecker] = None):
+        self.kin, self.limits, self.cfg, self.checker = kin, limits, cfg, checker
+        R_wp = np.asarray(T_world_plan, float)[:3, :3]
+        self.R_tool = R_wp.T @ rpy_matrix(cfg.tool_rpy_world)   # tool orientation in the plan frame
+        self.up = R_wp.T @ np.array([0.0, 0.0, 1.0])            # world up in the plan frame
+        self._kw = dict(velocity_scaling=cfg.velocity_scaling, acceleration_scaling=cfg.acceleration_scaling,
+                        dt=cfg.trajectory_dt)
+
+    # ---------------------------------------------------------------- poses
+    def tool_pose(self, p_tcp: Sequence[float]) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = self.R_tool
+        T[:3, 3] = np.asarray(p_tcp, float)
+        return T
+
+    def ik(self, p_tcp: Sequence[float], seed: Sequence[float]) -> np.ndarray:
+        """Joints putting the TCP at p_tcp with the tool orientation, nearest seed, in limits."""
+        try:
+            return self.kin.ik_best(self.tool_pose(p_tcp), seed, self.limits)
+        except UnreachableError as e:
+            raise PlanningError(f"TCP position {np.round(np.asarray(p_tcp, float), 3).tolist()} m (planning frame): {e}") from e
+
+    # ---------------------------------------------------------------- primitives
+    def move_joints(self, q0, q1, name="move", gap: Optional[float] = None, **kw) -> JointTrajectory:
+        tr = joint_motion(q0, q1, self.limits, name=name, **{**self._kw, **kw})
+        self._check(tr, gap)
+        return tr
+
+    def move_to(self, q0, p_tcp, name="move", gap: Optional[float] = None, **kw) -> JointTrajectory:
+        return self.move_joints(q0, self.ik(p_tcp, q0), name, gap, **kw)
+
+    def line(self, q0, p_tcp, name="line", gap: Optional[float] = None, **kw) -> JointTrajectory:
+        T0 = self.kin.fk(q0)
+        tr = cartesian_line(self.kin, q0, T0, p_tcp, self.limits, self.cfg.cartesian, name=name,
+                            **{**self._kw, **kw})
+        self._check(tr, gap)
+        return tr
+
+    def _check(self, tr: JointTrajectory, gap: Optional[float]) -> None:
+        if self.checker is None:
+            return
+        why = self.checker.check_path(tr.q, gap=gap, ts=tr.t)
+        if why:
+            raise PlanningError(f"{tr.phases[0][0]} motion collides: {why}")
+
+    # ---------------------------------------------------------------- station motions
+    def plan_pick(self, q0: Sequence[float], lip: Sequence[float], **kw) -> PickPlan:
+        """From q0 to the grasp pose around a lip whose top centre is at `lip` (planning frame):
+        phases 'approach' (joint space) and 'descend' (straight down)."""
+        lip = np.asarray(lip, float)
+        grasp = lip - self.up * self.cfg.grasp_depth
+        above = grasp + self.up * self.cfg.approach_height
+        open_gap = self.cfg.gripper_open_gap
+        q_above = self.ik(above, q0)
+        approach = self.move_joints(q0, q_above, "approach", open_gap, **kw)
+        descend = self.line(q_above, grasp, "descend", open_gap, **kw)
+        tr = approach.then(descend)
+        return PickPlan(tr, tr.final.copy(), grasp)
+
+    def plan_lift_and_home(self, q0: Sequence[float], gap: Optional[float] = None, **kw) -> JointTrajectory:
+        """Straight up by lift_height ('lift'), then home ('home')."""
+        p = self.kin.fk(q0)[:3, 3] + self.up * self.cfg.lift_height
+        lift = self.line(q0, p, "lift", gap, **kw)
+        home = self.move_joints(lift.final, self.cfg.home_joints, "home", gap, **kw)
+        return lift.then(home)
+
+    def plan_place(self, q0: Sequence[float], p_tcp: Sequence[float], gap: Optional[float] = None, **kw) -> JointTrajectory:
+        """To the place point ('place', joint space)."""
+        return self.move_to(q0, p_tcp, "place", gap, **kw)
+
+    def plan_home(self, q0: Sequence[float], gap: Optional[float] = None, **kw) -> JointTrajectory:
+        return self.move_joints(q0, self.cfg.home_joints, "home", gap, **kw)

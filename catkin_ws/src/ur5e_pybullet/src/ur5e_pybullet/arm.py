@@ -1,0 +1,157 @@
+"""The simulated arm controller: executes joint trajectories with joint position control.
+
+It plays the part of the UR driver's ``scaled_pos_joint_traj_controller``: each physics step
+the active trajectory is sampled and the joints' position motors (PyBullet POSITION_CONTROL,
+force-limited at the joints' effort limits) are given the setpoint and its velocity. A goal
+ends successfully once its time is over and every joint is within the goal tolerance; it
+aborts if the arm stays off the goal past the goal time tolerance or leaves a path tolerance.
+Cancelling replaces the trajectory by a constant-deceleration stop.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from .trajectory import PiecewiseTrajectory
+
+SUCCESSFUL = 0
+PATH_TOLERANCE_VIOLATED = -4
+GOAL_TOLERANCE_VIOLATED = -5
+
+
+@dataclass
+class GoalOutcome:
+    goal_id: int
+    code: int          # FollowJointTrajectory error code (0 success)
+    message: str
+    preempted: bool = False
+
+
+class ArmController:
+    """Position-controlled joints following a :class:`PiecewiseTrajectory`.
+
+    Args:
+        pb, client, body: pybullet module, client, body id.
+        joints: joint indices, shape (n,), in the controller's joint order.
+        effort: per-joint force/torque limit (n,) N m.
+        position_gain, velocity_gain: PyBullet motor gains.
+        stop_decel: deceleration of a cancel stop (rad/s^2).
+        default_goal_tolerance: rad, used where a goal gives none.
+        default_goal_time_tolerance: s, used where a goal gives none.
+    """
+
+    def __init__(self, pb, client, body, joints, effort, position_gain=0.3, velocity_gain=1.0,
+                 stop_decel=3.0, default_goal_tolerance=0.005, default_goal_time_tolerance=0.5):
+        self.pb, self.client, self.body = pb, client, body
+        self.joints = list(joints)
+        self.n = len(self.joints)
+        self.effort = np.asarray(effort, float)
+        self.kp = [position_gain] * self.n
+        self.kd = [velocity_gain] * self.n
+        self.stop_decel = float(stop_decel)
+        self.default_goal_tol = float(default_goal_tolerance)
+        self.default_goal_time_tol = float(default_goal_time_tolerance)
+        self.traj: Optional[PiecewiseTrajectory] = None
+        self.t_start = 0.0
+        self.goal_id: Optional[int] = None
+        self.goal_tol = np.full(self.n, self.default_goal_tol)
+        self.goal_time_tol = self.default_goal_time_tol
+        self.path_tol: Optional[np.ndarray] = None
+        for j in self.joints:  # disable the default velocity motors; we command every step
+            pb.setJointMotorControl2(body, j, pb.VELOCITY_CONTROL, force=0, physicsClientId=client)
+        self.desired = (np.zeros(self.n), np.zeros(self.n), np.zeros(self.n))
+        self._holding = False
+
+    # ---------------------------------------------------------------- state
+    def state(self):
+        """(q, qd, effort) arrays of shape (n,)."""
+        js = self.pb.getJointStates(self.body, self.joints, physicsClientId=self.client)
+        return (np.array([s[0] for s in js]), np.array([s[1] for s in js]),
+                np.array([s[3] for s in js]))
+
+    def reset(self, q) -> None:
+        """Put the joints at q instantly (start-up), holding there."""
+        for j, v in zip(self.joints, q):
+            self.pb.resetJointState(self.body, j, float(v), 0.0, physicsClientId=self.client)
+        self.traj = PiecewiseTrajectory.hold(np.asarray(q, float))
+        self.t_start = 0.0
+        self.goal_id = None
+        self._holding = False
+
+    # ---------------------------------------------------------------- goals
+    def start(self, goal_id: int, traj: PiecewiseTrajectory, t_start: float,
+              goal_tolerance=None, goal_time_tolerance=None, path_tolerance=None) -> Optional[GoalOutcome]:
+        """Start executing a new goal at sim time t_start; returns the outcome of a goal it
+        preempts (or None)."""
+        preempted = None
+        if self.goal_id is not None:
+            preempted = GoalOutcome(self.goal_id, SUCCESSFUL, "preempted by a new goal", preempted=True)
+        self.traj, self.t_start, self.goal_id = traj, float(t_start), goal_id
+        self._holding = False
+        gt = np.full(self.n, self.default_goal_tol) if goal_tolerance is None else np.asarray(goal_tolerance, float)
+        self.goal_tol = np.where(gt > 0, gt, self.default_goal_tol)
+        self.goal_time_tol = (self.default_goal_time_tol if not goal_time_tolerance or goal_time_tolerance <= 0
+                              else float(goal_time_tolerance))
+        self.path_tol = None if path_tolerance is None else np.asarray(path_tolerance, float)
+        return preempted
+
+    def cancel(self, t_now: float) -> Optional[GoalOutcome]:
+        """Stop smoothly from the current state; returns the cancelled goal's outcome."""
+        q, qd, _ = self.state()
+        self.traj = PiecewiseTrajectory.stopping(q, qd, self.stop_decel)
+        self.t_start = float(t_now)
+        self._holding = False
+        if self.goal_id is None:
+            return None
+        out = GoalOutcome(self.goal_id, SUCCESSFUL, "cancelled: arm stopped", preempted=True)
+        self.goal_id = None
+        return out
+
+    @property
+    def busy(self) -> bool:
+        return self.goal_id is not None
+
+    # ---------------------------------------------------------------- stepping
+    def step(self, t_now: float) -> Optional[GoalOutcome]:
+        """Command the motors for time t_now; returns the active goal's outcome when it ends."""
+        if self.traj is None:
+            return None
+        tau = t_now - self.t_start
+        if self.goal_id is None and tau > self.traj.duration and self._holding:
+            return None  # at rest on the last setpoint, already commanded: motors keep it
+        self._holding = self.goal_id is None and tau > self.traj.duration
+        qd_des = self.traj.sample(tau)
+        self.desired = qd_des
+        self.pb.setJointMotorControlArray(
+            self.body, self.joints, self.pb.POSITION_CONTROL,
+            targetPositions=qd_des[0].tolist(), targetVelocities=qd_des[1].tolist(),
+            forces=self.effort.tolist(), positionGains=self.kp, velocityGains=self.kd,
+            physicsClientId=self.client,
+        )
+        if self.goal_id is None:
+            return None
+        q, _, _ = self.state()
+        if self.path_tol is not None and tau < self.traj.duration:
+            err = np.abs(q - qd_des[0])
+            bad = np.nonzero((self.path_tol > 0) & (err > self.path_tol))[0]
+            if bad.size:
+                gid = self.goal_id
+                self.cancel(t_now)
+                j = bad[0]
+                return GoalOutcome(gid, PATH_TOLERANCE_VIOLATED,
+                                   f"joint {j} off the path by {err[j]:.4f} rad (tolerance {self.path_tol[j]:.4f})")
+        if tau >= self.traj.duration:
+            final = self.traj.final_position
+            err = np.abs(q - final)
+            if np.all(err <= self.goal_tol):
+                gid, self.goal_id = self.goal_id, None
+                return GoalOutcome(gid, SUCCESSFUL, "")
+            if tau > self.traj.duration + self.goal_time_tol:
+                gid, self.goal_id = self.goal_id, None
+                j = int(np.argmax(err - self.goal_tol))
+                return GoalOutcome(gid, GOAL_TOLERANCE_VIOLATED,
+                                   f"joint {j} is {err[j]:.4f} rad from the goal after the goal time "
+                                   f"tolerance (tolerance {self.goal_tol[j]:.4f} rad)")
+        return None

@@ -1,0 +1,254 @@
+"""Bottles in the simulated world: spawning from URDF, their states, removal (ROS-free).
+
+States (ur5e_station_msgs/BottleState): ON_BELT (upright on the belt), GRASPED (attached to the
+gripper), IN_BIN (inside the drop-off bin, upright or not), FALLEN (tipped over, or down on the
+floor), DISCARDED (went past the belt's end into the discard area), FREE (anything else, e.g.
+falling). Bodies that can no longer change anything are removed to keep the physics light:
+discarded ones at once, fallen-to-the-floor ones and ones resting in the bin after a while; the
+last state is kept in the record.
+"""
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from .belt import BeltPath
+from .errors import ModelError
+from .world import LoadedBody
+
+ON_BELT, GRASPED, IN_BIN, FALLEN, DISCARDED, FREE = range(6)
+STATE_NAMES = ("on_belt", "grasped", "in_bin", "fallen", "discarded", "free")
+
+# Bottles are loaded with their fixed links merged into one rigid body (a multibody link per
+# frame costs physics time for nothing: 19 bottles, 1.3 -> 0.7 ms a step); the lip frame's
+# offset is read from the URDF instead.
+
+
+def _rpy_matrix(r, p, y):
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def lip_offset(urdf: str) -> Tuple[float, float, float]:
+    """Position of the `lip_top` frame in the root link's frame, from the URDF's fixed joints."""
+    try:
+        root = ET.fromstring(urdf)
+    except ET.ParseError as e:
+        raise ModelError(f"bottle URDF is not valid XML: {e}") from e
+    joints = {j.find("child").get("link"): j for j in root.findall("joint") if j.find("child") is not None}
+    if "lip_top" not in joints:
+        raise ModelError("bottle model has no link named 'lip_top' (the lip's top centre)")
+    T = np.eye(4)
+    link = "lip_top"
+    while link in joints:
+        j = joints[link]
+        if j.get("type") != "fixed":
+            raise ModelError("bottle model: lip_top must hang on fixed joints from the root link")
+        o = j.find("origin")
+        A = np.eye(4)
+        if o is not None:
+            A[:3, :3] = _rpy_matrix(*[float(v) for v in o.get("rpy", "0 0 0").split()])
+            A[:3, 3] = [float(v) for v in o.get("xyz", "0 0 0").split()]
+        T = A @ T
+        link = j.find("parent").get("link")
+    return tuple(float(v) for v in T[:3, 3])
+
+
+@dataclass
+class BinRegion:
+    """Inside of the drop-off bin: floor centre (3,) in the world, inner half sizes, wall height."""
+
+    floor_center: np.ndarray
+    half_x: float
+    half_y: float
+    wall_height: float
+
+    def contains(self, p) -> bool:
+        d = np.asarray(p, float) - self.floor_center
+        return abs(d[0]) <= self.half_x and abs(d[1]) <= self.half_y and -0.03 <= d[2] <= self.wall_height + 0.05
+
+
+@dataclass
+class Bottle:
+    id: int
+    name: str
+    body: int
+    mass: float
+    lip_offset: Tuple[float, float, float]
+    inertial_pos: Tuple[float, float, float]
+    inertial_orn: Tuple[float, float, float, float]
+    lip_diameter: float
+    height: float
+    color: Tuple[float, float, float, float]
+    spawn_time: float
+    state: int = FREE
+    removed: bool = False
+    removed_time: float = math.inf
+    state_since: float = 0.0
+    last_pose: Tuple = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+    last_lip: Tuple = (0.0, 0.0, 0.0)
+    last_twist: Tuple = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+
+@dataclass
+class BottleEvent:
+    t: float
+    bottle: Bottle
+    event: str          # "spawned", "state", "removed"
+    old_state: int
+    new_state: int
+    position: Tuple[float, float, float]
+
+
+class BottleRegistry:
+    """Args:
+        pb, client: pybullet module and client.
+        belt: the belt path; bin_region: the drop-off bin's inside.
+        find_package: resolver for package:// URIs in bottle models.
+        floor_removal_delay, bin_removal_delay: s before fallen / binned bottles are removed.
+    """
+
+    UPRIGHT_TILT = math.radians(30.0)
+
+    def __init__(self, pb, client, belt: BeltPath, bin_region: BinRegion, find_package=None,
+                 floor_removal_delay=2.0, bin_removal_delay=2.0, friction=0.6):
+        self.pb, self.client = pb, client
+        self.belt, self.bin = belt, bin_region
+        self.find_package = find_package
+        self.floor_delay, self.bin_delay = floor_removal_delay, bin_removal_delay
+        self.friction = friction
+        self.bottles: Dict[int, Bottle] = {}
+        self._next_id = 1
+        self._by_body: Dict[int, int] = {}
+
+    # ---------------------------------------------------------------- spawning
+    def spawn(self, t: float, urdf: str, position, quat=(0, 0, 0, 1), name: str = "",
+              color=None, velocity=None, lip_diameter=0.0, height=0.0) -> Bottle:
+        """Load a bottle model (URDF text with a `lip_top` link) at a base pose in the world."""
+        pb, cid = self.pb, self.client
+        position = np.asarray(position, float)
+        quat = np.asarray(quat, float)
+        if position.shape != (3,) or quat.shape != (4,) or not (np.all(np.isfinite(position)) and np.all(np.isfinite(quat))):
+            raise ValueError("spawn pose must be a finite position (3) and quaternion (4)")
+        qn = float(np.linalg.norm(quat))
+        if qn < 1e-6:
+            raise ValueError("spawn orientation quaternion has zero length")
+        quat = quat / qn
+        if name and any(b.name == name and not b.removed for b in self.bottles.values()):
+            raise ValueError(f"a bottle named '{name}' already exists")
+        lip = lip_offset(urdf)
+        body = LoadedBody(cid, urdf, fixed_base=False, find_package=self.find_package,
+                          flags=pb.URDF_MERGE_FIXED_LINKS)
+        dyn = pb.getDynamicsInfo(body.id, -1, physicsClientId=cid)
+        mass = float(dyn[0])
+        for li in [-1] + list(range(pb.getNumJoints(body.id, physicsClientId=cid))):
+            mass += 0.0 if li == -1 else float(pb.getDynamicsInfo(body.id, li, physicsClientId=cid)[0])
+            pb.changeDynamics(body.id, li, lateralFriction=self.friction, spinningFriction=0.001,
+                              rollingFriction=0.0005, restitution=0.0, physicsClientId=cid)
+        ipos, iorn = dyn[3], dyn[4]
+        # place the base link frame (bottom centre) at the requested pose
+        com_p, com_q = pb.multiplyTransforms(position.tolist(), quat.tolist(), ipos, iorn)
+        pb.resetBasePositionAndOrientation(body.id, com_p, com_q, physicsClientId=cid)
+        if velocity is not None:
+            pb.resetBaseVelocity(body.id, list(map(float, velocity)), [0, 0, 0], physicsClientId=cid)
+        if color is not None and len(color) == 4 and color[3] > 0:
+            for vs in pb.getVisualShapeData(body.id, physicsClientId=cid):
+                pb.changeVisualShape(body.id, vs[1], rgbaColor=list(color), physicsClientId=cid)
+        else:
+            vis = pb.getVisualShapeData(body.id, physicsClientId=cid)
+            color = tuple(vis[0][7]) if vis else (0.5, 0.5, 0.5, 1.0)
+        bid = self._next_id
+        self._next_id += 1
+        b = Bottle(id=bid, name=name or f"bottle_{bid}", body=body.id, mass=mass, lip_offset=lip,
+                   inertial_pos=tuple(ipos), inertial_orn=tuple(iorn), lip_diameter=float(lip_diameter),
+                   height=float(height), color=tuple(float(c) for c in color), spawn_time=t, state_since=t)
+        self.bottles[bid] = b
+        self._by_body[body.id] = bid
+        self._refresh(b)
+        b.state = self._classify(b, None)
+        return b
+
+    def remove(self, bid: int, t: float) -> Bottle:
+        b = self.bottles.get(bid)
+        if b is None or b.removed:
+            raise KeyError(f"no live bottle with id {bid}")
+        self.pb.removeBody(b.body, physicsClientId=self.client)
+        self._by_body.pop(b.body, None)
+        b.removed, b.removed_time = True, t
+        return b
+
+    # ---------------------------------------------------------------- queries
+    def live(self) -> List[Bottle]:
+        return [b for b in self.bottles.values() if not b.removed]
+
+    def bodies_and_masses(self):
+        return [(b.body, b.mass) for b in self.bottles.values() if not b.removed]
+
+    def live_bodies(self):
+        return [b.body for b in self.bottles.values() if not b.removed]
+
+    def by_body(self, body: int) -> Optional[Bottle]:
+        bid = self._by_body.get(body)
+        return None if bid is None else self.bottles[bid]
+
+    def recent(self, t: float, keep: float = 5.0) -> List[Bottle]:
+        """Live bottles and those removed less than `keep` s ago."""
+        return [b for b in self.bottles.values() if not b.removed or t - b.removed_time < keep]
+
+    # ---------------------------------------------------------------- states
+    def _refresh(self, b: Bottle) -> None:
+        pb, cid = self.pb, self.client
+        com_p, com_q = pb.getBasePositionAndOrientation(b.body, physicsClientId=cid)
+        inv_p, inv_q = pb.invertTransform(b.inertial_pos, b.inertial_orn)
+        b.last_pose = pb.multiplyTransforms(com_p, com_q, inv_p, inv_q)
+        b.last_lip = pb.multiplyTransforms(b.last_pose[0], b.last_pose[1], b.lip_offset, (0, 0, 0, 1))[0]
+        b.last_twist = pb.getBaseVelocity(b.body, physicsClientId=cid)
+
+    def _classify(self, b: Bottle, attached_body: Optional[int]) -> int:
+        if attached_body is not None and b.body == attached_body:
+            return GRASPED
+        p, q = b.last_pose
+        up = np.array(self.pb.getMatrixFromQuaternion(q)).reshape(3, 3)[:, 2]
+        tilted = math.acos(max(-1.0, min(1.0, up[2]))) > self.UPRIGHT_TILT
+        if self.bin.contains(p):
+            return IN_BIN
+        s, lat = self.belt.locate(p)
+        z_belt = self.belt.top_z
+        if s > self.belt.length / 2 and p[2] < z_belt - 0.15:
+            return DISCARDED
+        if p[2] < 0.15:
+            return FALLEN
+        if tilted:
+            return FALLEN
+        if abs(p[2] - z_belt) < 0.02 and self.belt.on_footprint(p, margin=0.005):
+            return ON_BELT
+        return FREE
+
+    def update(self, t: float, attached_body: Optional[int]) -> List[BottleEvent]:
+        """Refresh every live bottle's state; remove what is done. Returns the events."""
+        events: List[BottleEvent] = []
+        for b in list(self.bottles.values()):
+            if b.removed:
+                continue
+            self._refresh(b)
+            new = self._classify(b, attached_body)
+            if new != b.state:
+                events.append(BottleEvent(t, b, "state", b.state, new, tuple(b.last_pose[0])))
+                b.state, b.state_since = new, t
+            speed = float(np.linalg.norm(b.last_twist[0]))
+            done = (
+                b.state == DISCARDED
+                or (b.state == FALLEN and b.last_pose[0][2] < 0.15 and t - b.state_since >= self.floor_delay)
+                or (b.state == IN_BIN and speed < 0.02 and t - b.state_since >= self.bin_delay)
+                or b.last_pose[0][2] < -1.0
+            )
+            if done:
+                self.remove(b.id, t)
+                events.append(BottleEvent(t, b, "removed", b.state, b.state, tuple(b.last_pose[0])))
+        return events

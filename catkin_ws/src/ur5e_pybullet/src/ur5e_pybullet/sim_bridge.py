@@ -1,0 +1,621 @@
+"""ROS adapter of the simulator: makes the PyBullet station look like the real drivers.
+
+Offers (names relative to the node's namespace):
+  clock                       rosgraph_msgs/Clock at ~clock_rate (sim time of all nodes)
+  joint_states                sensor_msgs/JointState (arm + fingers) at ~joint_state_rate
+  ur5e/camera/image_raw       sensor_msgs/Image rgb8, rendered from the true camera pose,
+  ur5e/camera/camera_info     stamped with the sim time of the render; camera_info is the
+                              *calibration* (file at ~camera/info_url), not the simulator's truth
+  <~arm_action>               control_msgs/FollowJointTrajectory (default: the UR driver's
+                              scaled_pos_joint_traj_controller/follow_joint_trajectory)
+  <~gripper_action>           control_msgs/GripperCommand (default gripper_controller/gripper_cmd)
+  sim/ground_truth            ur5e_station_msgs/BottleStateArray   } evaluation and tests only:
+  sim/bottle_events           ur5e_station_msgs/BottleEvent        } the controller side never
+  sim/bottle_markers          visualization_msgs/MarkerArray       } subscribes to these
+  sim/spawn_bottle, sim/delete_bottle, sim/set_belt_speed   world services
+  sim/inject_fault            ur5e_station_msgs/InjectFault: schedule a fault of the plant or a
+                              sensor at a sim time (ur5e_pybullet.faults); ~faults_file loads a
+                              whole schedule at start. The controller side is never told
+  diagnostics                 diagnostic_msgs/DiagnosticArray each sim second: real-time factor,
+                              render and physics cost (the figures scripts/bench sim reports)
+
+Bad input is refused with a reason: trajectory goals (validate_points; also a start more than
+~max_start_delay ahead or longer than ~max_trajectory_duration), gripper goals, service requests
+(spawns at NaN or beyond MAX_SPAWN_DISTANCE); a cancel stamped ahead of the clock counts as now.
+
+Threading: one main loop owns PyBullet and steps it; ROS callbacks only validate what they
+can from a snapshot and queue work for the loop, waiting for its answer where a reply is due.
+"""
+from __future__ import annotations
+
+import math
+import queue
+import threading
+import time
+from typing import Callable
+
+import actionlib
+import numpy as np
+import rospkg
+import rospy
+import yaml
+from actionlib_msgs.msg import GoalID, GoalStatus
+from control_msgs.msg import (
+    FollowJointTrajectoryAction,
+    FollowJointTrajectoryFeedback,
+    FollowJointTrajectoryResult,
+    GripperCommandAction,
+    GripperCommandFeedback,
+    GripperCommandResult,
+)
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from trajectory_msgs.msg import JointTrajectoryPoint
+from ur5e_station_msgs.msg import BottleEvent, BottleState, BottleStateArray
+from ur5e_station_msgs.srv import (
+    DeleteBottle,
+    DeleteBottleResponse,
+    InjectFault,
+    InjectFaultResponse,
+    SetBeltSpeed,
+    SetBeltSpeedResponse,
+    SpawnBottle,
+    SpawnBottleResponse,
+)
+from visualization_msgs.msg import Marker, MarkerArray
+
+from . import conversions as cv
+from .bottles import STATE_NAMES
+from .camera import CameraIntrinsics, Lighting
+from .errors import SimError, TrajectoryError
+from .faults import FaultError, load_schedule, make_fault, params_from_yaml
+from .simulation import ARM_JOINTS, SimConfig, Simulation
+from .trajectory import PiecewiseTrajectory, validate_points
+
+MAX_SPAWN_DISTANCE = 50.0  # m from the world origin along any axis: a spawn further away is refused
+
+
+def _resolve_url(url: str, rp: rospkg.RosPack) -> str:
+    """camera_info_manager-style URL (file:///abs or package://pkg/rel) -> path."""
+    if url.startswith("file://"):
+        return url[len("file://"):]
+    if url.startswith("package://"):
+        pkg, _, rel = url[len("package://"):].partition("/")
+        return rp.get_path(pkg) + "/" + rel
+    return url
+
+
+class _Call:
+    """A function for the main loop to run, and a way for the caller to wait for its result."""
+
+    def __init__(self, fn: Callable):
+        self.fn, self.done, self.result, self.error = fn, threading.Event(), None, None
+
+    def run(self):
+        try:
+            self.result = self.fn()
+        except Exception as e:  # handed back to the waiting caller
+            self.error = e
+        self.done.set()
+
+    def wait(self, timeout: float):
+        if not self.done.wait(timeout):
+            raise SimError(f"the simulator did not answer within {timeout} s")
+        if self.error is not None:
+            raise self.error
+        return self.result
+
+
+class _ActionServer(actionlib.ActionServer):
+    """actionlib's ActionServer, except that a cancel request stamped ahead of the clock counts as
+    stamped now: actionlib keeps the newest cancel stamp it has seen and cancels on arrival every
+    later goal stamped before it, so one request stamped far ahead (garbage, a wrong clock) would
+    refuse every goal for the rest of the run."""
+
+    def internal_cancel_callback(self, goal_id):
+        now = rospy.Time.now()
+        if goal_id.stamp > now:
+            rospy.logwarn_throttle(5.0, "sim: a cancel request on %s is stamped %.3f s ahead of the clock: taken as now",
+                                   self.ns, (goal_id.stamp - now).to_sec())
+            goal_id = GoalID(stamp=now, id=goal_id.id)
+        super().internal_cancel_callback(goal_id)
+
+
+class SimBridge:
+    """Builds the simulation from private parameters and serves it. Call :meth:`run`."""
+
+    def __init__(self):
+        self.rp = rospkg.RosPack()
+        g = lambda name, default: rospy.get_param("~" + name, default)  # noqa: E731
+        urdf = rospy.get_param(g("robot_description_param", "robot_description"), None)
+        if not urdf:
+            raise SimError("no robot_description on the parameter server; load the station description first")
+        layout = self._load_yaml(g("layout_file", self.rp.get_path("ur5e_station_description") + "/config/layout.yaml"))
+        gripper = self._load_yaml(g("gripper_config", self.rp.get_path("robotiq_2f85_description") + "/config/robotiq_2f85.yaml"))
+        limits = self._load_yaml(g("joint_limits_file", self.rp.get_path("ur5e_description") + "/config/ur5e/joint_limits.yaml"))
+        self.prefix = g("prefix", "")
+        jl = limits["joint_limits"]
+        self.lower = np.array([jl[n]["min_position"] for n in ARM_JOINTS])
+        self.upper = np.array([jl[n]["max_position"] for n in ARM_JOINTS])
+        self.vmax = np.array([jl[n]["max_velocity"] for n in ARM_JOINTS])
+        effort = [jl[n]["max_effort"] for n in ARM_JOINTS]
+
+        w, h = int(g("camera/width", 640)), int(g("camera/height", 480))
+        true = CameraIntrinsics.from_fov(w, h, float(g("camera/hfov_deg", 60.0)))
+        true = CameraIntrinsics(w, h, float(g("camera/fx", true.fx)), float(g("camera/fy", true.fy)),
+                                float(g("camera/cx", true.cx)), float(g("camera/cy", true.cy)),
+                                list(g("camera/distortion", [0.0] * 5)))
+        info_url = g("camera/info_url", "package://wrist_camera_description/config/nominal_640x480.yaml")
+        try:
+            self.claimed = CameraIntrinsics.from_calibration_yaml(_resolve_url(info_url, self.rp))
+        except (OSError, ValueError, rospkg.ResourceNotFound) as e:
+            raise SimError(f"cannot read camera_info from '{info_url}': {e}") from e
+        if (self.claimed.width, self.claimed.height) != (w, h):
+            rospy.logwarn("camera_info %s is for %dx%d but the camera renders %dx%d; scaling it",
+                          info_url, self.claimed.width, self.claimed.height, w, h)
+            sx, sy = w / self.claimed.width, h / self.claimed.height
+            c = self.claimed
+            self.claimed = CameraIntrinsics(w, h, c.fx * sx, c.fy * sy, (c.cx + 0.5) * sx - 0.5,
+                                            (c.cy + 0.5) * sy - 0.5, c.D)
+        belt_w = float(g("belt/width", layout["conveyor"]["width"]))
+        faults_file = g("faults_file", "")
+        try:
+            faults = load_schedule(faults_file) if faults_file else []
+        except FaultError as e:
+            raise SimError(f"~faults_file: {e}") from e
+        self.cfg = SimConfig(
+            urdf=urdf, find_package=self.rp.get_path, prefix=self.prefix,
+            physics_hz=float(g("physics_hz", 240.0)),
+            initial_joints=list(g("initial_joints", [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])),
+            joint_effort=effort,
+            belt_shape=g("belt/shape", "straight"), belt_length=float(g("belt/length", 2.0)),
+            belt_width=belt_w, belt_radius=float(g("belt/radius", 0.6)),
+            belt_speed=float(g("belt/speed", 0.10)), belt_friction=float(g("belt/friction", 0.8)),
+            belt_acceleration=float(g("belt/acceleration", 0.5)),
+            bin_inner_x=layout["dropoff_bin"]["inner_x"], bin_inner_y=layout["dropoff_bin"]["inner_y"],
+            bin_wall_height=layout["dropoff_bin"]["wall_height"],
+            stroke=gripper["stroke"], closing_time=float(g("gripper/closing_time", gripper["closing_time"])),
+            max_force=gripper["max_force"],
+            camera_enabled=bool(g("camera/enabled", True)), camera=true,
+            camera_rate=float(g("camera/rate", 15.0)), camera_noise=float(g("camera/noise_sigma", 0.0)),
+            camera_mount_xyz=list(g("camera/mount_offset_xyz", [0.0, 0.0, 0.0])),
+            camera_mount_rpy=list(g("camera/mount_offset_rpy", [0.0, 0.0, 0.0])),
+            lighting=Lighting(**g("camera/lighting", {})),
+            camera_latency=float(g("camera/latency", 0.05)),
+            render_process=bool(g("render_process", True)),
+            render_workers=int(g("render_workers", 2)),
+            seed=int(g("seed", 0)),
+            faults=faults,
+        )
+        self.rtf_target = float(g("real_time_factor", 1.0))
+        # trajectory goals that would keep the arm's action busy for ever are refused
+        self.max_start_delay = float(g("max_start_delay", 60.0))             # s a stamped goal may start ahead
+        self.max_trajectory_time = float(g("max_trajectory_duration", 600.0))  # s of time_from_start
+        self.js_period = 1.0 / float(g("joint_state_rate", 125.0))
+        # /clock: every node on sim time gets each one, and rospy publishing costs ~0.5 ms a
+        # message in Python, so not every physics step
+        self.clock_period = 1.0 / float(g("clock_rate", 125.0))
+        self.gt_period = 1.0 / float(g("ground_truth_rate", 30.0))
+        self.marker_period = 1.0 / float(g("marker_rate", 10.0))
+        self.stats_period = float(g("stats_period", 10.0))
+        self.camera_frame = g("camera/frame_id", self.prefix + "camera_optical_frame")
+        self.sim = Simulation(self.cfg)
+        rospy.loginfo("sim: station loaded (%d joints), physics %.0f Hz, camera %dx%d at %.1f Hz%s",
+                      len(self.sim.robot.joints), self.cfg.physics_hz, w, h, self.cfg.camera_rate,
+                      "" if self.cfg.camera_enabled else " (camera off)")
+
+        self._calls: "queue.Queue[_Call]" = queue.Queue()
+        self._lock = threading.Lock()
+        self._snapshot = (np.array(self.cfg.initial_joints, float), np.zeros(6))
+
+        # publishers
+        self.pub_clock = rospy.Publisher("clock", Clock, queue_size=10)
+        self.pub_js = rospy.Publisher("joint_states", JointState, queue_size=10)
+        self.pub_img = rospy.Publisher("ur5e/camera/image_raw", Image, queue_size=2)
+        self.pub_info = rospy.Publisher("ur5e/camera/camera_info", CameraInfo, queue_size=2)
+        self.pub_gt = rospy.Publisher("sim/ground_truth", BottleStateArray, queue_size=5)
+        self.pub_events = rospy.Publisher("sim/bottle_events", BottleEvent, queue_size=100)
+        self.pub_markers = rospy.Publisher("sim/bottle_markers", MarkerArray, queue_size=2)
+        self.pub_diag = rospy.Publisher("diagnostics", DiagnosticArray, queue_size=5)
+        self._render_ms = []      # every frame's render time (ms), for percentiles
+        self._step_s = 0.0        # wall time spent in physics steps
+        self._frames = 0
+        # services
+        rospy.Service("sim/spawn_bottle", SpawnBottle, self._srv_spawn)
+        rospy.Service("sim/delete_bottle", DeleteBottle, self._srv_delete)
+        rospy.Service("sim/set_belt_speed", SetBeltSpeed, self._srv_belt)
+        rospy.Service("sim/inject_fault", InjectFault, self._srv_fault)
+        for f in faults:
+            rospy.loginfo("sim: scheduled from %s: %s", faults_file, f.describe())
+        # actions
+        self.arm_goal = None     # the active FollowJointTrajectory goal handle
+        self.grip_goal = None    # the active GripperCommand goal handle
+        self._goal_seq = 0
+        self._goal_handles = {}
+        self.arm_as = _ActionServer(
+            g("arm_action", "scaled_pos_joint_traj_controller/follow_joint_trajectory"),
+            FollowJointTrajectoryAction, self._arm_goal_cb, self._arm_cancel_cb, auto_start=False)
+        self.grip_as = _ActionServer(
+            g("gripper_action", "gripper_controller/gripper_cmd"), GripperCommandAction,
+            self._grip_goal_cb, self._grip_cancel_cb, auto_start=False)
+        self.arm_as.start()
+        self.grip_as.start()
+
+    @staticmethod
+    def _load_yaml(path):
+        try:
+            with open(path) as f:
+                return yaml.safe_load(f)
+        except OSError as e:
+            raise SimError(f"cannot read {path}: {e}") from e
+
+    def _run_in_loop(self, fn, timeout=10.0):
+        c = _Call(fn)
+        self._calls.put(c)
+        return c.wait(timeout)
+
+    # ================================================================ arm action
+    def _arm_goal_cb(self, gh):
+        goal = gh.get_goal()
+        res = FollowJointTrajectoryResult()
+        names = list(goal.trajectory.joint_names)
+        expected = self.sim.arm_joint_names
+        try:
+            if len(set(names)) != len(names):
+                raise TrajectoryError(f"joint names repeat: {names}", TrajectoryError.INVALID_JOINTS)
+            unknown = [n for n in names if n not in expected]
+            if unknown:
+                raise TrajectoryError(f"unknown joints {unknown}; this controller drives {expected}",
+                                      TrajectoryError.INVALID_JOINTS)
+            missing = [n for n in expected if n not in names]
+            if missing:
+                raise TrajectoryError(f"goal lacks joints {missing}; all of {expected} are needed",
+                                      TrajectoryError.INVALID_JOINTS)
+            order = [names.index(n) for n in expected]
+            pts = cv.trajectory_waypoints(goal.trajectory, order)
+            with self._lock:
+                q_now = self._snapshot[0].copy()
+            validate_points(pts, self.lower, self.upper, self.vmax, q_now, expected)
+            start = goal.trajectory.header.stamp.to_sec()
+            now = self.sim.t
+            if start > 0 and start + pts[-1].t < now:
+                raise TrajectoryError(
+                    f"trajectory ended in the past (header stamp {start:.3f} s + {pts[-1].t:.3f} s < now {now:.3f} s)",
+                    TrajectoryError.OLD_HEADER_TIMESTAMP)
+            if start > 0 and start - now > self.max_start_delay:
+                raise TrajectoryError(f"trajectory starts {start - now:.3f} s from now (header stamp {start:.3f} s); "
+                                      f"at most {self.max_start_delay:g} s ahead is accepted")
+            if pts[-1].t > self.max_trajectory_time:
+                raise TrajectoryError(f"trajectory lasts {pts[-1].t:.3f} s; at most {self.max_trajectory_time:g} s "
+                                      "is accepted")
+            tol = {t.name: t for t in goal.goal_tolerance}
+            ptol = {t.name: t for t in goal.path_tolerance}
+            goal_tol = np.array([tol[n].position if n in tol else 0.0 for n in expected])
+            path_tol = np.array([ptol[n].position if n in ptol else 0.0 for n in expected]) if ptol else None
+        except TrajectoryError as e:
+            res.error_code, res.error_string = e.code, str(e)
+            rospy.logwarn("sim: rejected trajectory goal: %s", e)
+            gh.set_rejected(res, str(e))
+            return
+        gh.set_accepted("accepted")
+        self._goal_seq += 1
+        gid = self._goal_seq
+        self._goal_handles[gid] = gh
+        gtt = goal.goal_time_tolerance.to_sec()
+
+        def start_goal():
+            q, qd, _ = self.sim.arm.state()
+            traj = PiecewiseTrajectory.from_waypoints(pts, q, qd)
+            # a stamped goal starts at its stamp (held until then), an unstamped one now
+            t0 = start if start > 0 else self.sim.t
+            old = self.sim.arm.start(gid, traj, t0, goal_tol, gtt, path_tol)
+            self.arm_goal = gid
+            if old is not None:
+                self._finish_arm(old, canceled=True)
+
+        self._calls.put(_Call(start_goal))
+
+    def _arm_cancel_cb(self, gh):
+        def cancel():
+            for gid, h in list(self._goal_handles.items()):
+                if h == gh:
+                    if self.sim.arm.goal_id == gid:
+                        out = self.sim.arm.cancel(self.sim.t)
+                        if out is not None:
+                            self._finish_arm(out, canceled=True)
+                    else:  # accepted but not started yet, or already done
+                        self._goal_handles.pop(gid, None)
+                        st = gh.get_goal_status().status
+                        if st in (GoalStatus.ACTIVE, GoalStatus.PREEMPTING, GoalStatus.PENDING, GoalStatus.RECALLING):
+                            gh.set_canceled(FollowJointTrajectoryResult(), "cancelled before it started")
+        self._calls.put(_Call(cancel))
+
+    def _finish_arm(self, out, canceled=False):
+        gh = self._goal_handles.pop(out.goal_id, None)
+        if gh is None:
+            return
+        res = FollowJointTrajectoryResult(error_code=out.code, error_string=out.message)
+        if canceled or out.preempted:
+            gh.set_canceled(res, out.message)
+        elif out.code == 0:
+            gh.set_succeeded(res, "trajectory executed")
+        else:
+            rospy.logwarn("sim: trajectory goal aborted: %s", out.message)
+            gh.set_aborted(res, out.message)
+        if self.arm_goal == out.goal_id:
+            self.arm_goal = None
+
+    def _arm_feedback(self):
+        gid = self.sim.arm.goal_id
+        gh = self._goal_handles.get(gid) if gid is not None else None
+        if gh is None:
+            return
+        q, qd, _ = self.sim.arm.state()
+        dq, dqd, _ = self.sim.arm.desired
+        fb = FollowJointTrajectoryFeedback()
+        fb.header.stamp = cv.stamp(self.sim.t)
+        fb.joint_names = self.sim.arm_joint_names
+        fb.desired = JointTrajectoryPoint(positions=dq.tolist(), velocities=dqd.tolist())
+        fb.actual = JointTrajectoryPoint(positions=q.tolist(), velocities=qd.tolist())
+        fb.error = JointTrajectoryPoint(positions=(dq - q).tolist(), velocities=(dqd - qd).tolist())
+        gh.publish_feedback(fb)
+
+    # ================================================================ gripper action
+    def _grip_goal_cb(self, gh):
+        cmd = gh.get_goal().command
+        if not (math.isfinite(cmd.position) and math.isfinite(cmd.max_effort)):
+            gh.set_rejected(GripperCommandResult(), "gripper command must be finite numbers")
+            rospy.logwarn("sim: rejected gripper goal with non-finite values")
+            return
+        if cmd.position < -1e-3 or cmd.position > self.cfg.stroke + 1e-3:
+            msg = f"gripper position {cmd.position:.4f} m outside [0, {self.cfg.stroke}] m"
+            gh.set_rejected(GripperCommandResult(), msg)
+            rospy.logwarn("sim: rejected gripper goal: %s", msg)
+            return
+        gh.set_accepted("accepted")
+
+        def start():
+            if self.grip_goal is not None and self.grip_goal != gh:
+                self.grip_goal.set_canceled(self._grip_result(), "preempted by a new gripper goal")
+            self.sim.gripper.command(cmd.position, cmd.max_effort)
+            self.grip_goal = gh
+        self._calls.put(_Call(start))
+
+    def _grip_cancel_cb(self, gh):
+        def cancel():
+            if self.grip_goal == gh:
+                st = self.sim.gripper.status()
+                self.sim.gripper.command(st.gap, self.sim.gripper.force)
+                self.sim.gripper.moving = False
+                gh.set_canceled(self._grip_result(), "cancelled: fingers stopped")
+                self.grip_goal = None
+        self._calls.put(_Call(cancel))
+
+    def _grip_result(self, cls=GripperCommandResult):
+        st = self.sim.gripper.status()
+        return cls(position=st.gap, effort=st.effort, stalled=st.stalled, reached_goal=st.reached)
+
+    def _grip_monitor(self, feedback: bool):
+        if self.grip_goal is None:
+            return
+        st = self.sim.gripper.status()
+        if not st.moving:
+            self.grip_goal.set_succeeded(self._grip_result(),
+                                         "stalled on an object" if st.stalled and not st.reached else "reached")
+            self.grip_goal = None
+        elif feedback:
+            self.grip_goal.publish_feedback(self._grip_result(GripperCommandFeedback))
+
+    # ================================================================ services
+    def _srv_spawn(self, req):
+        p, q = cv.pose_to_arrays(req.pose)
+        color = (req.color.r, req.color.g, req.color.b, req.color.a)
+        why = ""
+        if not all(math.isfinite(c) for c in color):
+            why = f"colour must be finite numbers, got {color}"
+        elif not all(math.isfinite(v) and v >= 0 for v in (req.lip_diameter, req.height)):
+            why = f"lip_diameter and height must be finite and >= 0, got {req.lip_diameter}, {req.height}"
+        elif np.all(np.isfinite(p)) and np.max(np.abs(p)) > MAX_SPAWN_DISTANCE:
+            why = f"spawn position {p.tolist()} is more than {MAX_SPAWN_DISTANCE:g} m from the world origin"
+        if why:
+            rospy.logwarn("sim: spawn refused: %s", why)
+            return SpawnBottleResponse(success=False, message=why, id=0)
+
+        stamp = req.stamp.to_sec()
+
+        def spawn():
+            vel, pos = None, p
+            path = self.sim.belt_path
+            if req.match_belt_velocity and path.on_footprint(p):
+                if stamp > 0:  # carried on by the belt from where it was at `stamp`
+                    s, lat = path.locate(p)
+                    pos = path.point(s + self.sim.belt.speed * max(0.0, self.sim.t - stamp), lat)
+                    pos[2] = p[2]
+                vel = path.surface_velocity(pos, self.sim.belt.speed)
+            b = self.sim.spawn_bottle(req.model_xml, pos, q, req.name, color, vel, req.lip_diameter, req.height)
+            self._publish_event(b, "spawned", b.state, b.state)
+            return b
+        try:
+            b = self._run_in_loop(spawn)
+        except (SimError, ValueError) as e:
+            rospy.logwarn("sim: spawn refused: %s", e)
+            return SpawnBottleResponse(success=False, message=str(e), id=0)
+        return SpawnBottleResponse(success=True, message=f"spawned {b.name}", id=b.id)
+
+    def _srv_delete(self, req):
+        def delete():
+            b = self.sim.remove_bottle(req.id)
+            self._publish_event(b, "removed", b.state, b.state)
+        try:
+            self._run_in_loop(delete)
+        except (KeyError, SimError) as e:
+            return DeleteBottleResponse(success=False, message=str(e).strip("'\""))
+        return DeleteBottleResponse(success=True, message=f"deleted bottle {req.id}")
+
+    def _srv_belt(self, req):
+        if not math.isfinite(req.speed) or abs(req.speed) > 2.0:
+            return SetBeltSpeedResponse(success=False, message=f"belt speed must be finite and within +-2 m/s, got {req.speed}")
+        self._run_in_loop(lambda: self.sim.belt.set_speed(req.speed))
+        rospy.loginfo("sim: belt speed set to %.3f m/s", req.speed)
+        return SetBeltSpeedResponse(success=True, message=f"belt ramping to {req.speed:.3f} m/s")
+
+    def _srv_fault(self, req):
+        try:
+            f = make_fault(req.kind, req.start, req.duration, params_from_yaml(req.params_yaml))
+        except FaultError as e:
+            rospy.logwarn("sim: inject_fault refused: %s", e)
+            return InjectFaultResponse(success=False, message=str(e))
+        try:
+            f = self._run_in_loop(lambda: self.sim.faults.add(f, self.sim.t))
+        except SimError as e:
+            return InjectFaultResponse(success=False, message=str(e))
+        rospy.loginfo("sim: fault scheduled: %s", f.describe())
+        return InjectFaultResponse(success=True, message=f"scheduled {f.describe()}")
+
+    # ================================================================ publishing
+    def _publish_event(self, b, event, old, new):
+        e = BottleEvent(id=b.id, name=b.name, event=event, old_state=old, new_state=new)
+        e.header.stamp = cv.stamp(self.sim.t)
+        e.header.frame_id = "world"
+        e.position.x, e.position.y, e.position.z = b.last_pose[0]
+        self.pub_events.publish(e)
+
+    def _publish_ground_truth(self):
+        msg = BottleStateArray()
+        msg.header.stamp = cv.stamp(self.sim.t)
+        msg.header.frame_id = "world"
+        msg.belt_speed = self.sim.belt.speed
+        for b in self.sim.bottles.recent(self.sim.t):
+            s = BottleState(id=b.id, name=b.name, state=b.state, removed=b.removed,
+                            lip_diameter=b.lip_diameter, height=b.height)
+            s.pose = cv.pose_msg(*b.last_pose)
+            s.lip.x, s.lip.y, s.lip.z = b.last_lip
+            s.twist = cv.twist_msg(*b.last_twist)
+            s.color = cv.color_msg(b.color)
+            msg.bottles.append(s)
+        self.pub_gt.publish(msg)
+
+    def _publish_markers(self):
+        arr = MarkerArray()
+        clear = Marker(action=Marker.DELETEALL)
+        clear.header.frame_id = "world"
+        arr.markers.append(clear)
+        for b in self.sim.bottles.live():
+            m = Marker(type=Marker.CYLINDER, action=Marker.ADD, id=b.id, ns="sim_bottles")
+            m.header.frame_id = "world"
+            m.header.stamp = cv.stamp(self.sim.t)
+            h = b.height if b.height > 0 else 0.15
+            up = np.array(self.sim.bottles.pb.getMatrixFromQuaternion(b.last_pose[1])).reshape(3, 3)[:, 2]
+            c = np.array(b.last_pose[0]) + up * h / 2
+            m.pose = cv.pose_msg(c, b.last_pose[1])
+            m.scale.x = m.scale.y = max(b.lip_diameter * 2.0, 0.03)
+            m.scale.z = h
+            m.color = cv.color_msg(b.color)
+            m.frame_locked = False
+            arr.markers.append(m)
+        self.pub_markers.publish(arr)
+
+    def _publish_joint_states(self):
+        names, q, qd, eff = self.sim.joint_state()
+        js = JointState()
+        js.header.stamp = cv.stamp(self.sim.t)
+        js.name = names
+        js.position, js.velocity, js.effort = q.tolist(), qd.tolist(), eff.tolist()
+        self.pub_js.publish(js)
+        with self._lock:
+            self._snapshot = (q[:6].copy(), qd[:6].copy())
+
+    def _publish_diagnostics(self, wall_elapsed, sim_elapsed):
+        r = np.array(self._render_ms[-2000:]) if self._render_ms else np.zeros(1)
+        values = {
+            "sim_time": f"{self.sim.t:.3f}",
+            "real_time_factor": f"{sim_elapsed / wall_elapsed:.4f}" if wall_elapsed > 0 else "0",
+            "camera_frames": str(self._frames),
+            "render_ms_p50": f"{np.percentile(r, 50):.3f}",
+            "render_ms_p99": f"{np.percentile(r, 99):.3f}",
+            "physics_step_ms": f"{1000 * self._step_s / max(self.sim.steps, 1):.4f}",
+            "bottles_live": str(len(self.sim.bottles.live())),
+            "render_process": str(self.cfg.render_process),
+        }
+        st = DiagnosticStatus(level=DiagnosticStatus.OK, name="ur5e_sim: simulator",
+                              message="running", hardware_id="pybullet")
+        st.values = [KeyValue(k, v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[st])
+        msg.header.stamp = cv.stamp(self.sim.t)
+        self.pub_diag.publish(msg)
+
+    # ================================================================ main loop
+    def run(self):
+        sim = self.sim
+        next_js = next_gt = next_mk = next_fb = next_diag = next_clock = 0.0
+        run_wall0, run_sim0 = time.monotonic(), sim.t
+        wall0, sim0 = time.monotonic(), sim.t
+        stat_wall, stat_sim, stat_render, stat_frames = time.monotonic(), sim.t, 0.0, 0
+        clock = Clock()
+        self._publish_joint_states()
+        while not rospy.is_shutdown():
+            while True:
+                try:
+                    self._calls.get_nowait().run()
+                except queue.Empty:
+                    break
+            s0 = time.perf_counter()
+            outcome = sim.step()
+            self._step_s += time.perf_counter() - s0
+            if sim.t + 1e-9 >= next_clock:
+                next_clock += self.clock_period
+                clock.clock = cv.stamp(sim.t)
+                self.pub_clock.publish(clock)
+            if outcome is not None:
+                self._finish_arm(outcome)
+            if sim.faults.log:
+                for t_f, what in sim.faults.log:
+                    rospy.loginfo("sim: t=%.3f s %s", t_f, what)
+                sim.faults.log.clear()
+            if sim.t + 1e-9 >= next_js:
+                next_js += self.js_period
+                self._publish_joint_states()
+            if sim.t + 1e-9 >= next_fb:
+                next_fb = sim.t + 0.04
+                self._arm_feedback()
+                self._grip_monitor(feedback=True)
+            else:
+                self._grip_monitor(feedback=False)
+            for t_img, img in sim.camera_frames():
+                stat_render += sim.renderer.last_render_s
+                stat_frames += 1
+                self._frames += 1
+                self._render_ms.append(1000.0 * sim.renderer.last_render_s)
+                self.pub_img.publish(cv.rgb_to_image_msg(img, t_img, self.camera_frame))
+                self.pub_info.publish(cv.camera_info_msg(self.claimed, t_img, self.camera_frame))
+            if sim.t + 1e-9 >= next_gt:
+                next_gt += self.gt_period
+                for ev in sim.update_bottles():
+                    self._publish_event(ev.bottle, ev.event, ev.old_state, ev.new_state)
+                    if ev.event == "state":
+                        rospy.logdebug("sim: %s %s -> %s", ev.bottle.name, STATE_NAMES[ev.old_state],
+                                       STATE_NAMES[ev.new_state])
+                self._publish_ground_truth()
+            if sim.t + 1e-9 >= next_mk:
+                next_mk += self.marker_period
+                if self.pub_markers.get_num_connections() > 0:
+                    self._publish_markers()
+            # pacing to the target real-time factor
+            if self.rtf_target > 0:
+                ahead = (sim.t - sim0) / self.rtf_target - (time.monotonic() - wall0)
+                if ahead > 0:
+                    time.sleep(ahead)
+                elif ahead < -0.5:  # cannot keep up: do not try to catch up later
+                    wall0, sim0 = time.monotonic(), sim.t
+            if sim.t + 1e-9 >= next_diag:
+                next_diag += 1.0
+                self._publish_diagnostics(time.monotonic() - run_wall0, sim.t - run_sim0)
+            now = time.monotonic()
+            if now - stat_wall >= self.stats_period:
+                rtf = (sim.t - stat_sim) / (now - stat_wall)
+                rospy.loginfo("sim: t=%.1f s, real-time factor %.2f, %d frames, render %.1f ms/frame, %d bottles",
+                              sim.t, rtf, stat_frames, 1000 * stat_render / max(stat_frames, 1),
+                              len(sim.bottles.live()))
+                stat_wall, stat_sim, stat_render, stat_frames = now, sim.t, 0.0, 0
+        sim.close()

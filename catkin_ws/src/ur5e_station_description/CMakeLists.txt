@@ -1,0 +1,6 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(ur5e_station_description)
+find_package(catkin REQUIRED)
+catkin_package()
+catkin_install_python(PROGRAMS nodes/camera_mount_publisher DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY calibration config launch rviz urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

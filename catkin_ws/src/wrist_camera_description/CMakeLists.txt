@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(wrist_camera_description)
+find_package(catkin REQUIRED)
+catkin_package()
+install(DIRECTORY config urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

@@ -1,0 +1,98 @@
+"""scripts/bench detection: the lip detector on a held-out rendered set, per backend.
+
+The held-out split (`test` of scripts/make_dataset) has conditions absent from training: bottle
+colours from a hue band never trained on, darker and lower lighting, the camera tilted 10 to 15
+degrees. It is generated (seeded) if the data set is missing.
+
+  ap50, precision, recall        at IoU 0.5 (precision/recall at the node's score threshold 0.3)
+  center_error_px_p50/p95        distance of the detected centre to the true lip centre (px)
+  latency_ms_p50/p99             per 640x480 frame, pre-processing and NMS included, 1 thread
+Top-level keys are the default backend's (onnx); every backend's are under "backends".
+"""
+import argparse
+import glob
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+
+
+def _test_set(root: str, n: int, seed: int):
+    from ur5e_controller.detection.labels import read_yolo
+
+    files = sorted(glob.glob(os.path.join(root, "images", "test", "*.jpg")))
+    if len(files) < n:
+        subprocess.run([sys.executable, os.path.join(HERE, "make_dataset"), "--out", root, "--train", "0", "--val", "0",
+                        "--test", str(n), "--seed", str(seed)], check=True)
+        files = sorted(glob.glob(os.path.join(root, "images", "test", "*.jpg")))
+    import cv2
+
+    imgs, boxes, centres, ignore = [], [], [], []
+    for f in files[:n]:
+        name = os.path.splitext(os.path.basename(f))[0]
+        bgr = cv2.imread(f)
+        imgs.append(np.ascontiguousarray(bgr[..., ::-1]))
+        h, w = bgr.shape[:2]
+        boxes.append(read_yolo(os.path.join(root, "labels", "test", name + ".txt"), w, h))
+        with open(os.path.join(root, "meta", "test", name + ".json")) as fh:
+            m = json.load(fh)
+        centres.append(np.array([[c["u"], c["v"]] for c in m["centres"]], float).reshape(-1, 2))
+        ignore.append(np.array(m.get("ignore", []), float).reshape(-1, 4))
+    return imgs, boxes, centres, ignore
+
+
+def run_backend(name: str, imgs, boxes, centres, ignore, threads: int = 1) -> dict:
+    from ur5e_controller.detection.backends import make_detector
+    from ur5e_controller.detection.metrics import evaluate
+
+    det = make_detector(name, None, threads=threads, score_threshold=0.05)  # all scores, for the AP
+    for img in imgs[:5]:  # warm-up
+        det.detect(img)
+    dets, lat = [], []
+    for img in imgs:
+        dets.append(det.detect(img))
+        lat.append(det.last_latency)
+    m = evaluate(dets, boxes, centres, score_threshold=0.3, ignore=ignore)
+    m["latency_ms_p50"] = 1000 * float(np.percentile(lat, 50))
+    m["latency_ms_p99"] = 1000 * float(np.percentile(lat, 99))
+    return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in m.items()}
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(prog="bench detection", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", default=os.path.join(ROOT, "datasets", "lips"))
+    ap.add_argument("--images", type=int, default=400)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--backends", nargs="+", default=["onnx", "torch"])
+    a = ap.parse_args(argv)
+    sys.path.insert(0, HERE)
+    from stationlib import progress
+
+    imgs, boxes, centres, ignore = _test_set(a.data, a.images, a.seed)
+    progress(f"bench detection: {len(imgs)} held-out images, {sum(len(b) for b in boxes)} lips")
+    out = {"backends": {}}
+    backends = list(a.backends)
+    try:
+        import ultralytics  # noqa: F401  (optional)
+    except ImportError:
+        progress("  (ultralytics not installed: no YOLOv8 backend measured)")
+    for b in backends:
+        r = run_backend(b, imgs, boxes, centres, ignore)
+        progress(f"  {b}: {json.dumps(r)}")
+        out["backends"][b] = r
+    main_b = "onnx" if "onnx" in out["backends"] else backends[0]
+    out.update(out["backends"][main_b])
+    out["default_backend"] = main_b
+    out["threads"] = 1
+    out["images"] = len(imgs)
+    return out
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(sys.argv[1:]), indent=2))

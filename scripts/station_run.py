@@ -1,0 +1,272 @@
+"""One run of the whole station on a scenario, recorded and reported (used by scripts/demo and
+`scripts/bench station`).
+
+Brings up ur5e_pybullet/station.launch with picking:=true (the simulated station and the
+controller side: movement server, lip detector, controller node) on its own ROS master,
+headless, with the scenario's arguments; applies the scenario's belt speed changes at their sim
+times (through the simulator's sim/set_belt_speed: the plant changes, the controller is not told)
+and its faults (the simulator's through sim/inject_fault when the run starts, each at its time;
+the detector kills with ur5e_pybullet.node_faults at theirs: the node crashes and respawns);
+records what happened; and writes a report directory:
+
+    report.json      the figures (ur5e_controller.evaluation.station_report) and the scenario
+    picks.json       every pick: target, prediction error at grasp time, result, cause
+    pick_log.csv     the controller's own append-only log (every attempt, result and passed bottle,
+                     with why): the picks above are built from it, so a crashed controller's
+                     attempts still count
+    summary.md       a Markdown summary
+    plots.png        picks over time, prediction errors, perception latency, belt speed
+    camera.mp4       the annotated camera view (controller/annotated_image), the first
+                     `video_seconds` of sim time at a quarter of the size
+    grasp_frames/    the raw camera frame at each pick's predicted grasp time (the original's check
+                     that the bottle sits centred under the gripper)
+
+This recorder is the evaluation side: it reads the simulator's ground truth; the controller
+does not.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import threading
+import time
+from collections import deque
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+DEFAULT_SCENARIO = os.path.join(ROOT, "catkin_ws", "src", "ur5e_controller", "scenarios", "default.yaml")
+
+
+def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: float = 60.0,
+        extra_args: dict = None, quiet: bool = False, on_tick=None) -> dict:
+    """One run; on_tick(station, sim seconds since the start), if given, is called about every
+    50 ms of wall time while it runs (the soak benchmark samples memory with it)."""
+    import numpy as np
+
+    from stationlib import Station, progress, wait_for_clock
+    from ur5e_controller import picklog
+    from ur5e_controller import scenario as scn
+    from ur5e_controller.evaluation import station_report as sr
+
+    say = (lambda m: None) if quiet else progress
+    s = scn.load(scenario_path)
+    duration = float(seconds) if seconds > 0 else s["duration"]
+    args = scn.to_launch_args(s)
+    args.update({"picking": True, "mode": s["pick"]["mode"], "strategy": s["pick"]["strategy"],
+                 "horizon": s["pick"]["horizon"],
+                 "controller_seed": s["seed"]})
+    args.update(extra_args or {})
+    os.makedirs(os.path.join(out_dir, "grasp_frames"), exist_ok=True)
+    # the controller's own log of every attempt and passed bottle: the report's picks come from it
+    pick_log = os.path.join(os.path.abspath(out_dir), "pick_log.csv")
+    if os.path.exists(pick_log):
+        os.remove(pick_log)
+    args["pick_log"] = pick_log
+    say(f"station: {os.path.basename(scenario_path)}: belt {s['belt']['speed']} m/s {s['belt']['shape']}, "
+        f"spacing {s['bottles']['spacing']} m, {duration:.0f} s of sim time; starting (headless) ...")
+    with Station(args) as st:
+        import cv2
+        import rospy
+        import tf2_ros
+        import yaml
+        from cv_bridge import CvBridge
+        from sensor_msgs.msg import CameraInfo, Image
+        from ur5e_station_msgs.msg import (
+            BeltVelocity,
+            BottleEvent,
+            BottleStateArray,
+            ControllerStatus,
+            PickEvent,
+            TrackedBottleArray,
+        )
+        from ur5e_station_msgs.srv import InjectFault, SetBeltSpeed
+
+        from ur5e_controller import conversions as cv
+        from ur5e_controller.tracking import CameraModel
+        from ur5e_pybullet.errors import SimError
+        from ur5e_pybullet.node_faults import kill_node
+
+        rospy.init_node("station_recorder", anonymous=True, disable_signals=True)
+        wait_for_clock(st)
+        tfb = tf2_ros.Buffer(rospy.Duration(60))
+        tf2_ros.TransformListener(tfb)
+        T_world_base = cv.transform_matrix(tfb.lookup_transform("world", "base", rospy.Time(0), rospy.Duration(60)))
+        info = rospy.wait_for_message("/ur5e/camera/camera_info", CameraInfo, timeout=120)
+        camera = CameraModel.from_camera_info(info.width, info.height, info.K, info.D)
+        bridge = CvBridge()
+        rec = sr.Recording()
+        lock = threading.Lock()
+        images = deque(maxlen=90)        # (stamp, Image) raw frames: about 6 s at 15 Hz
+        pending_frames = []              # (predicted_time, name)
+        status = [None]
+        video = {"writer": None, "frames": 0, "t0": None}
+        sim_latency = []
+
+        def on_truth(m):
+            ids = np.array([b.id for b in m.bottles], int)
+            lips = np.array([[b.lip.x, b.lip.y, b.lip.z] for b in m.bottles], float).reshape(-1, 3)
+            states = np.array([b.state for b in m.bottles], int)
+            with lock:
+                rec.truth.append(sr.TruthSample(m.header.stamp.to_sec(), ids, lips, states))
+
+        def on_event(e):
+            with lock:
+                rec.events.append(sr.BottleEvent(e.header.stamp.to_sec(), int(e.id), e.event, int(e.new_state)))
+
+        def world(p):
+            return (T_world_base @ np.array([p.x, p.y, p.z, 1.0]))[:3]
+
+        def world_xyz(p):  # the pick log's predictions are in the tracking (base) frame
+            return (T_world_base @ np.array([p[0], p[1], p[2], 1.0]))[:3]
+
+        def on_pick(e):  # only for the grasp-time camera frames; the picks come from the pick log
+            if e.event == "attempt":
+                with lock:
+                    pending_frames.append((e.predicted_time, f"attempt{e.attempt:03d}_track{e.track_id}"))
+
+        def on_tracks(m):
+            stamp = m.header.stamp.to_sec()
+            try:
+                T_base_cam = cv.transform_matrix(tfb.lookup_transform("base", info.header.frame_id, m.header.stamp,
+                                                                      rospy.Duration(0.5)))
+            except tf2_ros.TransformException:
+                return
+            seen = [b for b in m.bottles if b.confirmed and b.last_seen == stamp]
+            pts = np.array([world(b.position) for b in seen], float).reshape(-1, 3)
+            with lock:
+                rec.frames.append(sr.Frame(stamp, T_world_base @ T_base_cam, [int(b.id) for b in seen], pts,
+                                           float(m.perception_latency)))
+                sim_latency.append(rospy.get_time() - stamp)
+
+        def on_belt(m):
+            with lock:
+                rec.belt_estimates.append((m.header.stamp.to_sec(), float(m.speed), bool(m.valid)))
+
+        def on_image(m):
+            with lock:
+                images.append((m.header.stamp.to_sec(), m))
+
+        def on_annotated(m):
+            t = m.header.stamp.to_sec()
+            if video["t0"] is None:
+                video["t0"] = t
+            if t - video["t0"] > video_seconds:
+                return
+            img = cv2.cvtColor(bridge.imgmsg_to_cv2(m, "rgb8"), cv2.COLOR_RGB2BGR)
+            img = cv2.resize(img, (img.shape[1] // 2, img.shape[0] // 2), interpolation=cv2.INTER_AREA)
+            if video["writer"] is None:
+                video["writer"] = cv2.VideoWriter(os.path.join(out_dir, "camera.mp4"), cv2.VideoWriter_fourcc(*"mp4v"),
+                                                  15.0, (img.shape[1], img.shape[0]))
+            video["writer"].write(img)
+            video["frames"] += 1
+
+        rospy.Subscriber("/sim/ground_truth", BottleStateArray, on_truth, queue_size=50)
+        rospy.Subscriber("/sim/bottle_events", BottleEvent, on_event, queue_size=500)
+        rospy.Subscriber("/controller/pick_events", PickEvent, on_pick, queue_size=100)
+        rospy.Subscriber("/controller/tracks", TrackedBottleArray, on_tracks, queue_size=50)
+        rospy.Subscriber("/controller/belt_velocity", BeltVelocity, on_belt, queue_size=50)
+        rospy.Subscriber("/controller/status", ControllerStatus, lambda m: status.__setitem__(0, m), queue_size=5)
+        rospy.Subscriber("/ur5e/camera/image_raw", Image, on_image, queue_size=5, buff_size=2 ** 24)
+        rospy.Subscriber("/controller/annotated_image", Image, on_annotated, queue_size=5, buff_size=2 ** 24)
+        set_speed = rospy.ServiceProxy("/sim/set_belt_speed", SetBeltSpeed)
+        inject_fault = rospy.ServiceProxy("/sim/inject_fault", InjectFault)
+
+        # the controller is up when it publishes its status
+        w0 = time.time()
+        while status[0] is None:
+            if not st.alive():
+                raise RuntimeError("the station stopped during start-up:\n" + st.tail())
+            if time.time() - w0 > 300:
+                raise RuntimeError("the controller did not come up within 300 s:\n" + st.tail())
+            time.sleep(0.2)
+        t_start, w_start = rospy.get_time(), time.monotonic()
+        rec.t_start = t_start
+        changes = list(scn.changes(s))
+        # the scenario's faults: the simulator's scheduled now (times from the run's start), the
+        # detector kills applied below; the controller is told nothing
+        for kind, tf, dur, params in scn.fault_requests(s):
+            r = inject_fault(kind=kind, start=t_start + tf, duration=dur,
+                             params_yaml=yaml.safe_dump(params, default_flow_style=True))
+            if not r.success:
+                raise RuntimeError(f"the simulator refused the scenario's {kind} fault at t = {tf} s: {r.message}")
+        kills = scn.detector_kills(s)
+        if scn.fault_requests(s) or kills:
+            say(f"station: {len(scn.fault_requests(s))} faults scheduled in the simulator, {len(kills)} detector kills")
+        say(f"station: controller up at sim t = {t_start:.1f} s; running {duration:.0f} s")
+        last_print = t_start
+        while True:
+            now = rospy.get_time()
+            if now - t_start >= duration:
+                break
+            if not st.alive():
+                raise RuntimeError("the station stopped:\n" + st.tail())
+            while changes and now - t_start >= changes[0][0]:
+                tc, vc = changes.pop(0)
+                set_speed(speed=vc)
+                say(f"  t = {now - t_start:5.1f} s  belt speed set to {vc} m/s (scenario)")
+            while kills and now - t_start >= kills[0]:
+                kills.pop(0)
+                try:
+                    what = kill_node("/object_detect")
+                except SimError as e:
+                    what = f"could not kill the detector: {e}"
+                say(f"  t = {now - t_start:5.1f} s  {what} (scenario fault)")
+            with lock:
+                for pt, name in list(pending_frames):
+                    if images and images[-1][0] >= pt:
+                        stamp, m = min(images, key=lambda x: abs(x[0] - pt))
+                        img = cv2.cvtColor(bridge.imgmsg_to_cv2(m, "rgb8"), cv2.COLOR_RGB2BGR)
+                        h, w = img.shape[:2]
+                        cv2.drawMarker(img, (w // 2, h // 2), (0, 0, 255), cv2.MARKER_CROSS, 30, 1)
+                        cv2.imwrite(os.path.join(out_dir, "grasp_frames", f"{name}_t{pt:.2f}.jpg"), img)
+                        pending_frames.remove((pt, name))
+            if on_tick is not None:
+                on_tick(st, now - t_start)
+            if now - last_print >= 10.0:
+                last_print = now
+                c = status[0]
+                rtf = (now - t_start) / max(time.monotonic() - w_start, 1e-6)
+                say(f"  t = {now - t_start:5.1f} / {duration:.0f} s  picks: {c.successes} placed of {c.attempts} "
+                    f"attempts (controller's count)  | {c.state}  | real-time factor {rtf:.2f}")
+            time.sleep(0.05)
+        rec.t_end = rospy.get_time()
+        rec.wall_seconds = time.monotonic() - w_start
+        time.sleep(0.5)
+        rows = picklog.read(pick_log) if os.path.exists(pick_log) else []
+        for q in picklog.pair_attempts(rows, running=True):  # picks still running at the end are left out
+            if q["result"] > rec.t_end:
+                continue
+            sent = q["sent"] is not None
+            rec.picks.append(sr.Pick(
+                attempt=int(q["attempt"]), track_id=int(q["track_id"]), sent=q["sent"], result=q["result"],
+                success_reported=q["success"], cause=q["cause"], reason=q["reason"],
+                predicted=world_xyz(q["predicted"]) if sent else None,
+                predicted_time=q["predicted_time"] if sent else math.nan, horizon=q["horizon"] if sent else math.nan,
+                close_gripper_time=q["close_gripper_time"] if sent else math.nan))
+        rec.passed = [(r["stamp"], r["track_id"], r["reason"]) for r in rows if r["kind"] == "passed"]
+        rec.controller_starts = sum(r["kind"] == "start" for r in rows)
+        with lock:
+            result = sr.build(rec, camera)
+        if video["writer"] is not None:
+            video["writer"].release()
+        launch_log = st.log_path
+    rep = result["report"]
+    rep["perception_stamp_to_tracks_ms_p50"] = round(float(np.percentile(sim_latency, 50)) * 1e3, 1) if sim_latency else None
+    rep["scenario"] = os.path.relpath(scenario_path, ROOT) if scenario_path.startswith(ROOT) else scenario_path
+    rep["scenario_values"] = s
+    files = {"report": "report.json", "picks": "picks.json", "pick_log": "pick_log.csv", "summary": "summary.md",
+             "plots": "plots.png",
+             "video": "camera.mp4" if video["frames"] else None, "grasp_frames": "grasp_frames/"}
+    files = {k: v for k, v in files.items() if v}
+    sr.plots(result, rec, out_dir, speed_of=lambda t: scn.speed_at(s, t))
+    with open(os.path.join(out_dir, "report.json"), "w") as f:
+        json.dump(rep, f, indent=2, default=float)
+    with open(os.path.join(out_dir, "picks.json"), "w") as f:
+        json.dump(result["picks"], f, indent=1, default=float)
+    with open(os.path.join(out_dir, "summary.md"), "w") as f:
+        f.write(sr.markdown(rep, s, files))
+    say(f"station: report in {out_dir} (launch log {launch_log})")
+    return rep

@@ -1,0 +1,214 @@
+"""The controller's ROS-free core: perception from pixels, the pick goal and its timing, the auto
+choice. A synthetic belt seen through the camera model (no simulator)."""
+import math
+
+import numpy as np
+import pytest
+
+from ur5e_controller.controller import NoGoal, Perception, PickPlanner, at_pose, auto_goal, choose_auto
+from ur5e_controller.evaluation.synthetic import Scene, look_down_pose, pixel_frames
+from ur5e_controller.tracking import CameraModel
+from ur5e_controller.tracking import config as tcfg
+from ur5e_motion.config import MotionConfig, PlanningLimits, default_paths
+from ur5e_motion.kinematics import T_BASE_LINK_BASE, UR5eKinematics
+from ur5e_motion.planner import MotionPlanner
+
+P = default_paths()
+MCFG = MotionConfig.from_yaml(P["motion"], P["gripper"])
+T_W_BASE = np.eye(4)
+T_W_BASE[2, 3] = 0.65
+T_W_BASE = T_W_BASE @ T_BASE_LINK_BASE
+CLOSING = 0.85
+LIP_Z = 0.25          # the lip plane in base (tracking.yaml's heights scheme)
+SPEED = 0.10
+FPS = 15.0
+
+
+def camera():
+    K = [554.0, 0, 319.5, 0, 554.0, 239.5, 0, 0, 1]
+    return CameraModel.from_camera_info(640, 480, K, [-0.1, 0.02, 0, 0, 0])
+
+
+@pytest.fixture(scope="module")
+def planner():
+    kin = UR5eKinematics.from_yaml(P["kinematics"], tool=MCFG.tool_transform())
+    return MotionPlanner(kin, PlanningLimits.from_yaml(P["planning_limits"], P["hardware_limits"]), MCFG, T_W_BASE, None)
+
+
+@pytest.fixture(scope="module")
+def seen():
+    """Perception after 3 s of a belt at 0.10 m/s (base +x, y = -0.5) seen from above."""
+    scene = Scene(speed=SPEED, spacing=0.08, lateral=0.01, y0=-0.5, z=LIP_Z, s_start=-1.0, s_end=1.0, seed=2)
+    cam = camera()
+    T = look_down_pose(0.15, -0.5, LIP_Z + 0.30)
+    per = Perception(cam, tcfg.load(), "base")
+    for t, px, _lab, _n in pixel_frames(scene, cam, T, FPS, 3.0, noise_px=0.3, seed=4):
+        per.update(t, px, T)
+    return scene, per, 3.0 - 1.0 / FPS
+
+
+def truth_of(scene, per, track, t):
+    """The scene bottle nearest the track's last position, where it is at t."""
+    ids, pts = scene.positions(track.last_seen)
+    j = int(np.argmin(np.linalg.norm(pts - track.position, axis=1)))
+    ids_t, pts_t = scene.positions(t)
+    return pts_t[list(ids_t).index(ids[j])]
+
+
+def test_perception_tracks_the_belt_and_measures_its_speed(seen):
+    scene, per, now = seen
+    assert len(per.confirmed()) >= 5, "the bottles in view are tracked"
+    assert per.belt is not None and per.belt.valid, per.belt
+    assert per.belt.speed == pytest.approx(SPEED, rel=0.02)
+
+
+def test_pick_goal_times_the_close_for_the_gripper_and_predicts_the_lip(seen, planner):
+    scene, per, now = seen
+    picker = PickPlanner(planner, CLOSING, margin=0.35)
+    q = MCFG.home_joints
+    tracks = [t for t in per.confirmed() if picker.reachable(per.predict(t, now + 2.5).position, q)]
+    assert tracks, "some bottle is reachable"
+    t = tracks[0]
+    g = picker.goal(per, t, now, q)
+    # the horizon is the planner's own estimate: plan + margin + the close's lead to contact
+    assert g.horizon == pytest.approx(g.planned_duration + 0.35 + picker.close_lead, abs=0.05)
+    assert g.arrival == pytest.approx(now + g.horizon)
+    # the movement server's rule: the close starts (close_gripper_time - closing) after the arm is there
+    assert g.close_gripper_time - CLOSING >= now + g.planned_duration
+    assert g.max_duration >= g.planned_duration
+    # contact-centred: the pads (85 mm stroke) touch the 20 mm lip at the predicted arrival
+    t_contact = (g.close_gripper_time - CLOSING) + CLOSING * (0.085 - 0.020) / 0.085
+    assert t_contact == pytest.approx(g.arrival, abs=1e-9)
+    true = truth_of(scene, per, t, g.arrival)
+    assert np.linalg.norm(g.lip[:2] - true[:2]) < 0.004, (g.lip, true)
+
+
+def test_fixed_horizon_too_short_for_the_motion_is_a_timing_nogoal(seen, planner):
+    scene, per, now = seen
+    picker = PickPlanner(planner, CLOSING, fixed_horizon=0.3)
+    t = per.confirmed()[0]
+    with pytest.raises(NoGoal) as e:
+        picker.goal(per, t, now, MCFG.home_joints)
+    assert e.value.cause in ("timing", "reach")
+
+
+def test_a_bottle_beyond_reach_is_a_reach_nogoal(seen, planner):
+    scene, per, now = seen
+    picker = PickPlanner(planner, CLOSING)
+    assert not picker.reachable(np.array([1.5, -0.5, LIP_Z]), MCFG.home_joints)
+    far = max(per.confirmed(), key=lambda t: t.position[0])
+    with pytest.raises(NoGoal) as e:
+        picker.goal(per, far, now + 12.0, MCFG.home_joints)  # 1.2 m further along: out of reach
+    assert e.value.cause in ("reach", "prediction")
+
+
+def test_choose_auto_picks_reachable_unattempted_tracks(seen, planner):
+    scene, per, now = seen
+    picker = PickPlanner(planner, CLOSING)
+    rng = np.random.default_rng(0)
+    chosen = set()
+    for _ in range(30):
+        t = choose_auto(per, picker, now, MCFG.home_joints, rng, done=set())
+        assert t is not None
+        assert picker.reachable(per.predict(t, now + picker.expected_horizon).position, MCFG.home_joints)
+        chosen.add(t.id)
+    assert len(chosen) >= 2, "the choice is random among the candidates"
+    all_ids = {t.id for t in per.confirmed()}
+    assert choose_auto(per, picker, now, MCFG.home_joints, rng, done=all_ids) is None
+
+
+def test_at_pose_tolerances():
+    T = look_down_pose(0.1, -0.5, 0.55)
+    assert at_pose(T, T)
+    U = T.copy()
+    U[0, 3] += 0.004
+    assert at_pose(U, T)
+    U[0, 3] += 0.002
+    assert not at_pose(U, T)
+    a = math.radians(1.5)
+    R = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+    V = T.copy()
+    V[:3, :3] = T[:3, :3] @ R
+    assert not at_pose(V, T)
+
+
+def test_follow_goal_predicts_the_lip_and_its_velocity_at_the_follow_plans_grasp_time(seen, planner):
+    from ur5e_motion.follow import FollowConfig, plan_follow
+
+    scene, per, now = seen
+    cfg = FollowConfig()
+    picker = PickPlanner(planner, CLOSING, margin=0.1, strategy="follow", follow_cfg=cfg)
+    q = MCFG.home_joints
+    goals = []
+    for t in sorted(per.confirmed(), key=lambda t: t.position[0]):
+        try:
+            goals.append((t, picker.goal(per, t, now, q)))
+        except NoGoal:
+            continue
+    assert goals, "some bottle can be followed"
+    t, g = goals[0]
+    assert g.strategy == "follow" and g.close_gripper_time == 0.0
+    assert np.allclose(g.velocity[:2], [SPEED, 0.0], atol=0.003), g.velocity   # base +x at the belt's speed
+    true = truth_of(scene, per, t, g.arrival)
+    assert np.linalg.norm(g.lip[:2] - true[:2]) < 0.004, (g.lip, true)
+    # the same plan from the goal's own data grasps at the goal's time (what the movement server does)
+    plan = plan_follow(planner, q, g.lip, g.arrival, g.velocity, now + 0.1, picker.close_lead, cfg)
+    assert plan.t_grasp == pytest.approx(g.arrival, abs=0.03)
+    assert g.horizon == pytest.approx(g.arrival - now)
+    with pytest.raises(ValueError, match="strategy"):
+        PickPlanner(planner, CLOSING, strategy="teleport")
+
+
+def test_the_settled_belt_estimate_stands_in_while_the_camera_is_away():
+    """After 3 s of frames the belt estimate is settled; the camera then looks elsewhere for 3 s
+    (a pick) and comes back: the first frames' own estimate rests on a fraction of a second of
+    history, so the settled one is used, and picking stays possible."""
+    scene = Scene(speed=SPEED, spacing=0.08, lateral=0.01, y0=-0.5, z=LIP_Z, s_start=-1.0, s_end=1.0, seed=2)
+    cam = camera()
+    T = look_down_pose(0.15, -0.5, LIP_Z + 0.30)
+    per = Perception(cam, tcfg.load(), "base")
+    assert not per.ready
+    frames = list(pixel_frames(scene, cam, T, FPS, 8.0, noise_px=0.3, seed=4))
+    for t, px, _lab, _n in frames:
+        if t < 0.5:
+            per.update(t, px, T)
+            assert not per.ready, "a belt estimate from half a second of tracks is not trusted"
+        elif t < 3.0 or t >= 6.0:
+            per.update(t, px, T)
+        if t >= 3.0 and per.belt is not None and per.belt.stamp < 3.0:
+            held = per.belt
+        if 6.0 <= t < 6.3:  # just back: fresh tracks only
+            assert per.ready and per.belt.stamp < 3.0, "the settled estimate stands in"
+    assert per.ready and per.belt.stamp > 7.8, "a fresh estimate takes over once it has settled"
+    assert held.speed == pytest.approx(SPEED, rel=0.02)
+
+
+def test_auto_goal_passes_over_candidates_whose_goal_cannot_be_made(seen, planner):
+    scene, per, now = seen
+    picker = PickPlanner(planner, CLOSING)
+    rng = np.random.default_rng(1)
+    t, g = auto_goal(per, picker, now, MCFG.home_joints, rng, done=set())
+    assert g.track_id == t.id and g.arrival > now
+    # a fixed horizon too short for any motion: every candidate's goal fails, none is attempted
+    short = PickPlanner(planner, CLOSING, fixed_horizon=0.3)
+    assert auto_goal(per, short, now, MCFG.home_joints, rng, done=set()) is None
+    refused = {}
+    assert auto_goal(per, short, now, MCFG.home_joints, rng, done=set(), refused=refused) is None
+    assert refused and all("horizon" in r or "motion" in r or "time" in r for r in refused.values()), refused
+
+
+def test_perception_says_which_confirmed_tracks_passed():
+    """Bottles leave the view downstream; their tracks are dropped (after keep_out_of_view) and
+    Perception.gone names each confirmed one exactly once."""
+    scene = Scene(speed=0.3, spacing=0.08, lateral=0.01, y0=-0.5, z=LIP_Z, s_start=-0.6, s_end=0.6, seed=2)
+    cam = camera()
+    T = look_down_pose(0.15, -0.5, LIP_Z + 0.30)
+    per = Perception(cam, tcfg.load(), "base")
+    gone, seen_ids = [], set()
+    for t, px, _lab, _n in pixel_frames(scene, cam, T, FPS, 20.0, noise_px=0.3, seed=4):
+        per.update(t, px, T)
+        seen_ids |= {tr.id for tr in per.confirmed()}
+        gone += [tr.id for tr in per.gone]
+        assert not {tr.id for tr in per.gone} & {tr.id for tr in per.confirmed()}
+    assert len(gone) == len(set(gone)), "a track passed twice"
+    assert len(gone) >= 5 and set(gone) <= seen_ids

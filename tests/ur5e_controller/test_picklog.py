@@ -1,0 +1,96 @@
+"""The pick log: rows on disk as they are written, a crash loses at most the row being written,
+a restart appends, attempts pair with their results."""
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from ur5e_controller import picklog as PL
+
+
+def test_rows_round_trip_with_types(tmp_path):
+    p = tmp_path / "log.csv"
+    log = PL.PickLog(str(p))
+    log.write("start", 1.0, reason="controller started")
+    log.write("attempt", 2.5, attempt=1, track_id=7, strategy="wait", pred_x=0.1, pred_y=-0.2, pred_z=0.9,
+              predicted_time=4.25, horizon=1.75, close_gripper_time=4.5, frame="base")
+    log.write("result", 6.0, attempt=1, track_id=7, success=False, cause="grasp", reason='closed on "nothing", 0 mm')
+    log.write("passed", 7.0, track_id=8, reason="not chosen")
+    rows = PL.read(str(p))
+    assert [r["kind"] for r in rows] == ["start", "attempt", "result", "passed"]
+    a, r = rows[1], rows[2]
+    assert a["attempt"] == 1 and a["track_id"] == 7 and a["pred_y"] == -0.2 and a["predicted_time"] == 4.25
+    assert r["success"] is False and r["reason"] == 'closed on "nothing", 0 mm' and math.isnan(r["pred_x"])
+    with pytest.raises(ValueError, match="kind"):
+        log.write("teleport", 1.0)
+    with pytest.raises(ValueError, match="columns"):
+        log.write("result", 1.0, colour="red")
+
+
+def test_a_killed_writer_loses_nothing_written_and_a_restart_appends(tmp_path):
+    """kill -9 of a process writing rows as fast as it can: every complete row is there; the
+    next writer repairs the cut line and appends after it."""
+    p = tmp_path / "log.csv"
+    code = (f"import sys; sys.path[:0] = {sys.path!r}\n"
+            "from ur5e_controller.picklog import PickLog\n"
+            f"log = PickLog({str(p)!r})\n"
+            "i = 0\n"
+            "while True:\n"
+            "    i += 1\n"
+            "    log.write('passed', float(i), track_id=i, reason='x' * 200)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code])
+    t0 = time.time()
+    while (not p.exists() or p.stat().st_size < 20000) and time.time() - t0 < 30:
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    rows = PL.read(str(p))
+    assert len(rows) > 50, "the writer wrote too little before the kill"
+    ids = [r["track_id"] for r in rows]
+    assert ids == list(range(1, len(ids) + 1)), "rows lost or out of order"
+    # simulate a cut line, then restart: the new rows start on their own line
+    with open(p, "a") as f:
+        f.write("1.0,passed,,99")
+    log = PL.PickLog(str(p))
+    log.write("start", 100.0, reason="restarted")
+    rows2 = PL.read(str(p))
+    assert len(rows2) == len(rows) + 1 and rows2[-1]["kind"] == "start"
+    with open(p) as f:
+        assert f.readline().startswith("stamp,kind,"), "the header must be written once, at the top"
+        assert sum(1 for line in f if line.startswith("stamp,")) == 0
+
+
+def test_attempts_pair_with_results_across_a_restart(tmp_path):
+    p = tmp_path / "log.csv"
+    log = PL.PickLog(str(p))
+    log.write("start", 0.0)
+    log.write("attempt", 1.0, attempt=1, track_id=3, pred_x=0.1, pred_y=0.2, pred_z=0.9, predicted_time=2.0)
+    log.write("result", 3.0, attempt=1, track_id=3, success=True)
+    log.write("result", 4.0, attempt=2, track_id=4, success=False, cause="reach", reason="out of reach")
+    log.write("attempt", 5.0, attempt=3, track_id=5, predicted_time=6.0)
+    # the controller dies here; a new one starts and counts from 1 again
+    log.write("start", 9.0)
+    log.write("attempt", 10.0, attempt=1, track_id=9, predicted_time=11.0)
+    log.write("result", 12.0, attempt=1, track_id=9, success=True)
+    picks = PL.pair_attempts(PL.read(str(p)))
+    by = {(q["track_id"]): q for q in picks}
+    assert len(picks) == 4
+    assert by[3]["sent"] == 1.0 and by[3]["success"] and by[3]["predicted"] == (0.1, 0.2, 0.9)
+    assert by[4]["sent"] is None and by[4]["cause"] == "reach"
+    assert not by[5]["success"] and "stopped" in by[5]["reason"] and by[5]["cause"] == "other"
+    assert by[9]["sent"] == 10.0 and by[9]["success"]
+    # a pick still running when the log is read (the controller alive) is left out, not failed
+    log.write("attempt", 13.0, attempt=2, track_id=10, predicted_time=14.0)
+    assert 10 not in {q["track_id"] for q in PL.pair_attempts(PL.read(str(p)), running=True)}
+    assert 10 in {q["track_id"] for q in PL.pair_attempts(PL.read(str(p)))}
+
+
+def test_not_a_pick_log_is_an_error(tmp_path):
+    p = tmp_path / "other.csv"
+    p.write_text("a,b,c\n1,2,3\n")
+    with pytest.raises(ValueError, match="not a pick log"):
+        PL.read(str(p))

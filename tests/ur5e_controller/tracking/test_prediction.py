@@ -1,0 +1,146 @@
+"""Prediction: constant velocity (fused with the belt estimate), the original's trajectory
+analog, the circular arc, the belt's own motion; what each does with scarce data."""
+import numpy as np
+import pytest
+
+from ur5e_controller.evaluation.synthetic import Scene, frames, window_checker
+from ur5e_controller.tracking import (
+    ArcPredictor,
+    BeltMotionPredictor,
+    ConstantVelocityPredictor,
+    MotionTracker,
+    Track,
+    TrajectoryAnalogPredictor,
+)
+from ur5e_controller.tracking import config as tcfg
+
+WINDOW = (-0.39, -0.05, 0.37, 0.63)
+
+
+def tracked(scene, seconds=8.0, fps=15.0, noise=0.0003):
+    frs = frames(scene, fps, seconds, WINDOW, noise=noise, seed=4)
+    tr = MotionTracker()
+    predictors = [ConstantVelocityPredictor(), TrajectoryAnalogPredictor(), ArcPredictor(), BeltMotionPredictor()]
+    lab = {}
+    for t, P, L in frs:
+        tracks = tr.update(t, P, window_checker(WINDOW))
+        belt = tr.belt_velocity(t)
+        for p in predictors:
+            p.update(tracks, belt, t)
+        for p, lb in zip(P, L):
+            lab[(t, p[0], p[1])] = lb
+    return tr, predictors, lab, frs[-1][0]
+
+
+def truth(scene, track, lab, t):
+    o = track.last_measurement
+    b = lab[(o.stamp, o.position[0], o.position[1])]
+    s = scene.s0[b] + scene.travel(t)
+    return scene.point(s, scene.lat[b])
+
+
+def errors(scene, tr, pred, lab, now, horizon=2.0):
+    out = []
+    for t in tr.tracks:
+        if t.confirmed and t.last_seen == now and t.hits >= 2:
+            p = pred.predict(t, horizon=horizon)
+            assert p.ok and p.stamp == pytest.approx(t.last_seen + horizon)
+            out.append(np.linalg.norm(p.position - truth(scene, t, lab, p.stamp)))
+    assert out
+    return np.array(out)
+
+
+def test_straight_belt_predictions_within_a_millimetre_at_two_seconds():
+    sc = Scene(speed=0.1, spacing=0.1, seed=1)
+    tr, preds, lab, now = tracked(sc)
+    for p in preds:
+        e = errors(sc, tr, p, lab, now)
+        assert e.max() < 0.002, f"{p.name}: {e}"
+
+
+def test_arc_fit_beats_constant_velocity_on_a_curved_belt():
+    sc = Scene(speed=0.1, spacing=0.1, shape="arc", radius=0.6, seed=2)
+    tr, (cv, analog, arc, belt), lab, now = tracked(sc, seconds=10.0)
+    assert arc.model is not None and arc.model.radius == pytest.approx(0.6, abs=0.02)
+    assert arc.model.omega == pytest.approx(-0.1 / 0.6, rel=0.01)
+    e_arc, e_cv, e_belt = (errors(sc, tr, p, lab, now) for p in (arc, cv, belt))
+    assert e_arc.max() < 0.003 and e_belt.max() < 0.003
+    assert e_cv.min() > 0.01, "a straight line cannot follow a 0.6 m arc for 0.2 m"
+
+
+def test_absolute_stamps_and_the_stamp_returned():
+    sc = Scene(speed=0.1, spacing=0.1, seed=1)
+    tr, (cv, *_), lab, now = tracked(sc, seconds=3.0)
+    t = tr.confirmed_tracks()[0]
+    a = cv.predict(t, stamp=now + 1.5)
+    b = cv.predict(t, horizon=now + 1.5 - t.last_seen)
+    assert a.stamp == pytest.approx(now + 1.5) and np.allclose(a.position, b.position)
+    with pytest.raises(ValueError):
+        cv.predict(t)
+    with pytest.raises(ValueError):
+        cv.predict(t, horizon=1.0, stamp=2.0)
+
+
+def test_scarce_data_one_detection_two_detections_the_first_bottle():
+    cv = ConstantVelocityPredictor()
+    t = Track(0, 1.0, [0.0, 0.5, 0.9])
+    p = cv.predict(t, horizon=1.0)
+    assert not p.ok and p.status == "not enough data" and np.isnan(p.position).all()
+    t.add(1.1, [0.01, 0.5, 0.9])
+    p = cv.predict(t, horizon=1.0)
+    assert p.ok and p.status == "own history only" and p.position[0] == pytest.approx(0.11, abs=1e-9)
+    # with a belt estimate, one detection is enough
+    sc = Scene(speed=0.1, spacing=0.1, seed=1)
+    tr, _, _, now = tracked(sc, seconds=3.0)
+    cv.update(tr.tracks, tr.belt_velocity(now), now)
+    one = Track(99, now, [-0.3, 0.5, 0.9])
+    p = cv.predict(one, horizon=2.0)
+    assert p.ok and p.status == "belt velocity only" and p.position[0] == pytest.approx(-0.1, abs=0.002)
+    # the trajectory analog with no earlier bottle, and the arc without a fit, fall back and say so
+    analog = TrajectoryAnalogPredictor()
+    analog.update([t], None, 1.1)
+    p = analog.predict(t, horizon=1.0)
+    assert p.ok and p.status.startswith("fallback: constant velocity")
+    arc = ArcPredictor()
+    arc.update([t], None, 1.1)
+    p = arc.predict(t, horizon=1.0)
+    assert p.ok and "fallback" in p.status and arc.model is None
+
+
+def test_the_arc_fit_calls_a_straight_belt_straight():
+    sc = Scene(speed=0.1, spacing=0.1, seed=1)
+    tr, (_, _, arc, _), lab, now = tracked(sc, seconds=8.0)
+    assert arc.model is None and ("straight" in arc.reason or "curvature" in arc.reason)
+
+
+def test_the_analog_translates_an_earlier_bottles_path():
+    sc = Scene(speed=0.1, spacing=0.1, seed=1)
+    tr, (_, analog, _, _), lab, now = tracked(sc, seconds=8.0)
+    newest = max(tr.confirmed_tracks(), key=lambda t: t.created)
+    p = analog.predict(newest, horizon=1.0)
+    assert p.ok and p.status == "ok" and p.info["reference"] != newest.id
+    assert np.linalg.norm(p.position - truth(sc, newest, lab, p.stamp)) < 0.002
+
+
+def test_config_builds_every_predictor_and_tracker():
+    cfg = tcfg.load()
+    for m in ("constant_velocity", "trajectory_analog", "arc", "belt_motion"):
+        assert tcfg.make_predictor(cfg, m).name == m
+    assert type(tcfg.make_tracker(cfg)).__name__ == "MotionTracker"
+    assert type(tcfg.make_tracker(cfg, "original")).__name__ == "OriginalTracker"
+    with pytest.raises(ValueError):
+        tcfg.make_predictor(cfg, "kalman")
+
+
+def test_predict_many_gives_the_same_numbers_as_predict():
+    sc = Scene(speed=0.1, spacing=0.1, seed=1)
+    tr, (cv, *_), lab, now = tracked(sc, seconds=4.0)
+    tracks = tr.tracks + [Track(77, now, [-0.3, 0.5, 0.9])]
+    many = cv.predict_many(tracks, horizon=1.5)
+    for t, p in zip(tracks, many):
+        q = cv.predict(t, horizon=1.5)
+        assert p.status == q.status and p.ok == q.ok and p.stamp == pytest.approx(q.stamp)
+        if p.ok:
+            assert np.allclose(p.position, q.position, atol=1e-9)
+    cv.update(tr.tracks, None, now)
+    assert [p.status for p in cv.predict_many(tracks[-1:], stamp=now + 1)] == ["not enough data"]

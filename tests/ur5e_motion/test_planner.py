@@ -1,0 +1,82 @@
+"""The pick/place planner with collision checks against the station."""
+import time
+
+import numpy as np
+import pytest
+
+from conftest import find_package
+from ur5e_motion.collision import CollisionChecker
+from ur5e_motion.config import CollisionConfig, MotionConfig, PlanningLimits, default_paths
+from ur5e_motion.kinematics import T_BASE_LINK_BASE, UR5eKinematics
+from ur5e_motion.planner import MotionPlanner
+from ur5e_motion.trajectory import PlanningError
+
+P = default_paths()
+CFG = MotionConfig.from_yaml(P["motion"], P["gripper"])
+T_W_BASE = np.eye(4)
+T_W_BASE[2, 3] = 0.65  # base_station height (layout.yaml)
+T_W_BASE = T_W_BASE @ T_BASE_LINK_BASE
+
+
+def to_plan(p):
+    return (np.linalg.inv(T_W_BASE) @ np.r_[p, 1.0])[:3]
+
+
+@pytest.fixture(scope="module")
+def planner(station_urdf):
+    chk = CollisionChecker(station_urdf, CollisionConfig.from_yaml(P["collision"]), find_package,
+                           margin=CFG.collision_margin)
+    kin = UR5eKinematics.from_yaml(P["kinematics"], tool=CFG.tool_transform())
+    yield MotionPlanner(kin, PlanningLimits.from_yaml(P["planning_limits"], P["hardware_limits"]), CFG, T_W_BASE, chk)
+    chk.close()
+
+
+def test_home_is_collision_free(planner):
+    assert planner.checker.collision(CFG.home_joints, CFG.gripper_open_gap) is None
+
+
+@pytest.mark.parametrize("x", [-0.35, 0.0, 0.45])
+def test_picks_along_the_belt_plan_fast_and_end_around_the_lip(planner, x):
+    lip = np.array([x, 0.5, 0.90])
+    t0 = time.perf_counter()
+    plan = planner.plan_pick(CFG.home_joints, to_plan(lip))
+    assert time.perf_counter() - t0 < 0.5  # generous; the figure is in scripts/bench motion
+    assert [p[0] for p in plan.trajectory.phases] == ["approach", "descend"]
+    T = planner.kin.fk(plan.grasp_q)
+    np.testing.assert_allclose((T_W_BASE @ np.r_[T[:3, 3], 1])[:3], lip - [0, 0, CFG.grasp_depth], atol=1e-9)
+    R_w = T_W_BASE[:3, :3] @ T[:3, :3]
+    np.testing.assert_allclose(R_w[:, 2], [0, 0, -1], atol=1e-9)        # straight down
+    np.testing.assert_allclose(np.abs(R_w[:, 0]), [0, 1, 0], atol=1e-9)  # closing across the belt
+
+
+def test_lift_home_and_place_plan(planner):
+    plan = planner.plan_pick(CFG.home_joints, to_plan([0.1, 0.5, 0.9]))
+    lh = planner.plan_lift_and_home(plan.grasp_q, gap=0.02)
+    assert [p[0] for p in lh.phases] == ["lift", "home"]
+    np.testing.assert_allclose(lh.final, CFG.home_joints, atol=1e-9)
+    place = planner.plan_place(plan.grasp_q, to_plan(CFG.place_xyz), gap=0.02)
+    T = planner.kin.fk(place.final)
+    np.testing.assert_allclose((T_W_BASE @ np.r_[T[:3, 3], 1])[:3], CFG.place_xyz, atol=1e-9)
+
+
+def test_a_colliding_plan_is_refused_with_the_reason(planner):
+    # a TCP 3 cm into the belt: reachable, but the fingers would go through the belt
+    with pytest.raises(PlanningError, match="conveyor_belt_link"):
+        planner.move_to(CFG.home_joints, to_plan([0.0, 0.5, 0.72]), gap=CFG.gripper_open_gap)
+    # from over the bin down into the platform the robot stands on
+    q_bin = planner.ik(to_plan(CFG.place_xyz), CFG.home_joints)
+    with pytest.raises(PlanningError, match="base_station_link"):
+        planner.move_to(q_bin, to_plan([0.22, 0.0, 0.62]), gap=CFG.gripper_open_gap)
+
+
+def test_the_checker_sees_self_collisions(planner):
+    q = CFG.home_joints.copy()
+    q[2] = 2.95  # elbow folded tight
+    q[1] = -0.2
+    why = planner.checker.collision(q, 0.085)
+    assert why is not None
+
+
+def test_unreachable_pick_is_refused(planner):
+    with pytest.raises(PlanningError, match="out of reach"):
+        planner.plan_pick(CFG.home_joints, to_plan([1.5, 0.5, 0.9]))

@@ -1,0 +1,237 @@
+"""The simulated station's physics without ROS: belt, bottles, bin, discard, gripper, grasp, arm."""
+
+import numpy as np
+import pytest
+from sim_helpers import Arm
+
+from conftest import OBSERVATION_Q, find_package
+from model_spawner.bottle import BottleSpec, bottle_urdf
+from ur5e_pybullet import bottles as B
+from ur5e_pybullet.simulation import SimConfig, Simulation
+from ur5e_pybullet.trajectory import PiecewiseTrajectory, Waypoint
+
+URDF_BOTTLE = bottle_urdf(BottleSpec())
+
+
+def make_sim(urdf, **kw):
+    kw.setdefault("camera_enabled", False)
+    kw.setdefault("render_process", False)
+    return Simulation(SimConfig(urdf=urdf, find_package=find_package, initial_joints=OBSERVATION_Q, **kw))
+
+
+def run(sim, seconds):
+    for _ in range(int(round(seconds / sim.dt))):
+        sim.step()
+    sim.update_bottles()
+
+
+@pytest.fixture
+def sim(station_urdf):
+    s = make_sim(station_urdf)
+    yield s
+    s.close()
+
+
+@pytest.mark.parametrize("speed", [0.10, 0.30])
+def test_a_bottle_moves_at_the_belt_speed(station_urdf, speed):
+    sim = make_sim(station_urdf, belt_speed=speed)
+    try:
+        p = sim.belt_path.point(-0.8, 0.0)
+        b = sim.spawn_bottle(URDF_BOTTLE, p, velocity=sim.belt_path.surface_velocity(p, speed))
+        run(sim, 0.5)
+        s0, t0 = sim.belt_path.locate(b.last_pose[0])[0], sim.t
+        run(sim, 2.0)
+        s1, t1 = sim.belt_path.locate(b.last_pose[0])[0], sim.t
+        assert (s1 - s0) / (t1 - t0) == pytest.approx(speed, rel=0.02)
+        assert b.state == B.ON_BELT
+    finally:
+        sim.close()
+
+
+def test_a_bottle_placed_at_rest_is_carried_along(sim):
+    b = sim.spawn_bottle(URDF_BOTTLE, sim.belt_path.point(-0.5, 0.05))
+    run(sim, 1.5)
+    v = sim.belt_path.path_speed_of(b.last_pose[0], b.last_twist[0])
+    assert v == pytest.approx(0.10, rel=0.02)
+    assert b.state == B.ON_BELT, "friction from the belt must not tip a bottle over"
+
+
+def test_an_arc_belt_carries_bottles_along_its_arc(station_urdf_arc):
+    sim = make_sim(station_urdf_arc, belt_shape="arc", belt_length=1.6, belt_radius=0.6, belt_speed=0.1)
+    try:
+        p = sim.belt_path.point(-0.6, 0.0)
+        b = sim.spawn_bottle(URDF_BOTTLE, p, velocity=sim.belt_path.surface_velocity(p, 0.1))
+        run(sim, 0.5)
+        s0, t0 = sim.belt_path.locate(b.last_pose[0])[0], sim.t
+        run(sim, 6.0)
+        s1, lat = sim.belt_path.locate(b.last_pose[0])
+        assert (s1 - s0) / (sim.t - t0) == pytest.approx(0.10, rel=0.02)
+        assert abs(lat) < 0.005, f"bottle drifted {lat * 1000:.1f} mm off the centre line"
+        assert b.state == B.ON_BELT
+    finally:
+        sim.close()
+
+
+def test_belt_speed_ramps_to_a_new_setpoint(sim):
+    sim.belt.set_speed(0.3)
+    run(sim, 0.2)
+    assert 0.1 < sim.belt.speed < 0.3
+    run(sim, 0.5)
+    assert sim.belt.speed == pytest.approx(0.3)
+    with pytest.raises(ValueError):
+        sim.belt.set_speed(float("nan"))
+
+
+def test_what_leaves_the_belt_end_is_discarded_and_removed(sim):
+    sim.belt.set_speed(0.3, immediate=True)
+    p = sim.belt_path.point(0.9, 0.0)
+    b = sim.spawn_bottle(URDF_BOTTLE, p, velocity=sim.belt_path.surface_velocity(p, 0.3))
+    run(sim, 2.0)
+    assert b.state == B.DISCARDED and b.removed
+    assert b.id not in [x.id for x in sim.bottles.live()]
+
+
+def test_a_bottle_dropped_over_the_bin_is_in_the_bin(sim):
+    centre = sim.bottles.bin.floor_center
+    b = sim.spawn_bottle(URDF_BOTTLE, centre + [0.0, 0.0, 0.25])
+    run(sim, 1.0)
+    assert b.state == B.IN_BIN
+    run(sim, 3.0)
+    assert b.removed and b.state == B.IN_BIN, "settled bottles leave the physics, keeping their state"
+
+
+@pytest.mark.parametrize("closing_time", [0.85, 0.5])
+def test_full_close_takes_the_closing_time(station_urdf, closing_time):
+    sim = make_sim(station_urdf, closing_time=closing_time)
+    try:
+        t0 = sim.t
+        sim.gripper.command(0.0)
+        while sim.gripper.moving and sim.t - t0 < 5:
+            sim.step()
+        st = sim.gripper.status()
+        assert st.reached and not st.stalled
+        assert sim.t - t0 == pytest.approx(closing_time, rel=0.02)
+    finally:
+        sim.close()
+
+
+def test_a_bottle_between_the_fingers_is_held_lifted_and_released(station_urdf):
+    sim = make_sim(station_urdf, belt_speed=0.0)
+    try:
+        b = sim.spawn_bottle(URDF_BOTTLE, sim.belt_path.point(0.0, 0.0))
+        run(sim, 0.3)
+        arm = Arm(sim)
+        lip = np.array(b.last_lip)
+        arm.move(lip + [0, 0, 0.10], 2.0)
+        arm.move(lip + [0, 0, -0.012], 1.0)
+        sim.gripper.command(0.0, 100.0)
+        run(sim, 1.0)
+        assert sim.gripper.attached == b.body and b.state == B.GRASPED
+        st = sim.gripper.status()
+        assert st.stalled and 0.018 < st.gap < 0.024, f"fingers should stop on the 20 mm lip, gap {st.gap}"
+        arm.move(lip + [0, 0, 0.15], 1.0)
+        sim.update_bottles()
+        assert b.last_lip[2] == pytest.approx(lip[2] + 0.162, abs=0.003), "the bottle must rise with the gripper"
+        sim.gripper.command(0.085)
+        run(sim, 1.0)
+        assert sim.gripper.attached is None and b.state != B.GRASPED
+        assert b.last_lip[2] < lip[2] + 0.05, "released, it falls"
+    finally:
+        sim.close()
+
+
+def test_closing_on_nothing_holds_nothing(station_urdf):
+    sim = make_sim(station_urdf, belt_speed=0.0)
+    try:
+        b = sim.spawn_bottle(URDF_BOTTLE, sim.belt_path.point(0.3, 0.0))
+        arm = Arm(sim)
+        lip = np.array(sim.belt_path.point(0.0, 0.0)) + [0, 0, BottleSpec().height]
+        arm.move(lip + [0, 0, -0.012], 2.0)
+        sim.gripper.command(0.0)
+        run(sim, 1.2)
+        assert sim.gripper.attached is None and sim.gripper.status().reached
+        assert b.state == B.ON_BELT
+    finally:
+        sim.close()
+
+
+def test_arm_reaches_the_end_of_a_trajectory_and_cancel_stops_it_smoothly(sim):
+    q0, _, _ = sim.arm.state()
+    goal = q0 + np.array([0.5, -0.2, 0.3, 0.2, 0.4, -0.6])
+    tr = PiecewiseTrajectory.from_waypoints([Waypoint(2.0, goal, np.zeros(6))], q0, np.zeros(6))
+    sim.arm.start(7, tr, sim.t)
+    out = None
+    for _ in range(int(3.0 / sim.dt)):
+        out = sim.step() or out
+        if out:
+            break
+    assert out is not None and out.goal_id == 7 and out.code == 0
+    q, _, _ = sim.arm.state()
+    assert np.abs(q - goal).max() < 0.005
+    # cancel halfway through a motion back
+    tr = PiecewiseTrajectory.from_waypoints([Waypoint(2.0, q0, np.zeros(6))], q, np.zeros(6))
+    sim.arm.start(8, tr, sim.t)
+    run(sim, 1.0)
+    _, qd_before, _ = sim.arm.state()
+    assert np.abs(qd_before).max() > 0.2
+    out = sim.arm.cancel(sim.t)
+    assert out.goal_id == 8 and out.preempted
+    vels = []
+    for _ in range(int(1.0 / sim.dt)):
+        sim.step()
+        vels.append(sim.arm.state()[1])
+    vels = np.array(vels)
+    assert np.abs(vels[-1]).max() < 0.01, "the arm must be at rest after the stop"
+    accel = np.abs(np.diff(vels, axis=0)).max() / sim.dt
+    assert accel < 3.0 * 1.5, f"stopping took {accel:.1f} rad/s^2: not smooth"
+
+
+def test_render_process_shows_the_same_image_as_in_process_rendering(station_urdf):
+    a = make_sim(station_urdf, camera_enabled=True, render_process=False, camera_latency=0.0)
+    b = make_sim(station_urdf, camera_enabled=True, render_process=True, camera_latency=0.0)
+    try:
+        for s in (a, b):
+            s.spawn_bottle(URDF_BOTTLE, s.belt_path.point(-0.15, 0.02), color=(0.9, 0.1, 0.1, 1.0))
+            s.step()
+        fa, fb = a.camera_frames(), b.camera_frames()
+        assert len(fa) == len(fb) == 1 and fa[0][0] == fb[0][0]
+        img_a, img_b = fa[0][1], fb[0][1]
+        assert img_a.shape == (480, 640, 3)
+        assert np.abs(img_a.astype(int) - img_b).max() == 0
+        red = (img_a[..., 0] > 150) & (img_a[..., 1] < 80)
+        assert red.sum() > 200, "the red bottle below the camera must be in the image"
+    finally:
+        a.close()
+        b.close()
+
+
+def test_frames_are_published_after_the_latency_with_the_capture_stamp(station_urdf):
+    sim = make_sim(station_urdf, camera_enabled=True, render_process=False, camera_latency=0.1, camera_rate=15.0)
+    try:
+        got = []
+        for _ in range(int(1.0 / sim.dt)):
+            sim.step()
+            for stamp, _img in sim.camera_frames():
+                got.append((sim.t, stamp))
+        assert 13 <= len(got) <= 14
+        lat = [t - s for t, s in got]
+        assert min(lat) >= 0.1 - 1e-9 and max(lat) < 0.1 + sim.dt + 1e-9
+        stamps = np.array([s for _, s in got])
+        assert np.diff(stamps).mean() == pytest.approx(1 / 15, rel=0.05)
+    finally:
+        sim.close()
+
+
+def test_the_true_camera_mount_differs_from_the_nominal_one_by_the_configured_offset(station_urdf):
+    import pybullet as pb
+
+    sim = make_sim(station_urdf, camera_mount_xyz=(0.003, -0.002, 0.004), camera_mount_rpy=(0.02, -0.01, 0.03))
+    try:
+        p_nom, q_nom = sim.robot.link_pose("camera_optical_frame")
+        p_true, q_true = sim.true_camera_pose()
+        inv_p, inv_q = pb.invertTransform(p_nom, q_nom)
+        d_p, d_q = pb.multiplyTransforms(inv_p, inv_q, p_true, q_true)
+        np.testing.assert_allclose(d_p, (0.003, -0.002, 0.004), atol=1e-6)
+        np.testing.assert_allclose(pb.getEulerFromQuaternion(d_q), (0.02, -0.01, 0.03), atol=1e-6)
+    finally:
+        sim.close()
