@@ -73,6 +73,10 @@ class TestTrackingLive(unittest.TestCase):
                     bottles_of[tid].add(int(s.ids[j]))
         split = {b: sorted(t) for b, t in ids_of.items() if len(t) > 1}
         merged = {t: sorted(b) for t, b in bottles_of.items() if len(b) > 1}
+        # the figures, in the test's log whether it passes or not (margins are visible in CI)
+        print(f"tracking_live: frames={len(frames)} bottles={len(ids_of)} split={split} merged={merged} "
+              f"idf1={m['idf1']:.4f} switches={m['num_switches']} latency_median="
+              f"{np.median([f.latency for f in frames]) if frames else float('nan'):.4f}", flush=True)
         self.assertGreaterEqual(len(ids_of), 10, f"only {len(ids_of)} bottles tracked in 30 s")
         self.assertEqual(split, {}, f"bottles that got more than one track ID: {split}")
         self.assertEqual(merged, {}, f"track IDs given to more than one bottle: {merged}")
