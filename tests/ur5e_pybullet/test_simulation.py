@@ -235,3 +235,69 @@ def test_the_true_camera_mount_differs_from_the_nominal_one_by_the_configured_of
         np.testing.assert_allclose(pb.getEulerFromQuaternion(d_q), (0.02, -0.01, 0.03), atol=1e-6)
     finally:
         sim.close()
+
+
+def test_a_removed_bottles_body_is_reused_and_behaves_like_a_new_one(sim):
+    """PyBullet keeps part of a removed URDF body's memory: the registry parks removed bodies and
+    reuses them for the next bottle of the same model, which must fall, sit and ride the belt
+    exactly as a freshly loaded one."""
+    p = sim.belt_path.point(-0.5, 0.0)
+    first = sim.spawn_bottle(URDF_BOTTLE, p + [0, 0, 0.05], color=(0.9, 0.1, 0.1, 1.0))
+    run(sim, 1.0)
+    fresh = np.array(first.last_pose[0]) - sim.belt_path.point(*sim.belt_path.locate(first.last_pose[0]))
+    sim.remove_bottle(first.id)
+    assert sim.bottles.pooled() == 1
+    run(sim, 0.5)
+    second = sim.spawn_bottle(URDF_BOTTLE, p + [0, 0, 0.05])
+    assert second.body == first.body and second.id != first.id
+    assert sim.bottles.pooled() == 0
+    assert second.mass == pytest.approx(first.mass)
+    assert second.color != (0.9, 0.1, 0.1, 1.0), "a reused body gets its model's own colour back"
+    run(sim, 1.0)
+    again = np.array(second.last_pose[0]) - sim.belt_path.point(*sim.belt_path.locate(second.last_pose[0]))
+    assert np.abs(again - fresh).max() < 1e-3, "a reused body must come to rest as a new one does"
+    assert second.state == B.ON_BELT
+    v = sim.belt_path.path_speed_of(second.last_pose[0], second.last_twist[0])
+    assert v == pytest.approx(0.10, rel=0.02)
+
+
+def test_spawning_and_removing_many_bottles_does_not_grow_the_world(sim):
+    bodies = set()
+    for _ in range(30):
+        b = sim.spawn_bottle(URDF_BOTTLE, sim.belt_path.point(-0.5, 0.0))
+        bodies.add(b.body)
+        sim.step()
+        sim.remove_bottle(b.id)
+    assert len(bodies) == 1, "each removed body is reused"
+    import pybullet as pb
+
+    assert pb.getNumBodies(physicsClientId=sim.client) < 15
+
+
+def test_removed_bottle_records_are_forgotten_after_a_while(sim):
+    sim.bottles.keep_removed = 1.0
+    b = sim.spawn_bottle(URDF_BOTTLE, sim.belt_path.point(-0.5, 0.0))
+    sim.remove_bottle(b.id)
+    run(sim, 0.5)
+    assert b.id in sim.bottles.bottles
+    run(sim, 1.0)
+    assert b.id not in sim.bottles.bottles
+
+
+def test_the_render_process_reuses_bodies_and_still_matches(station_urdf):
+    a = make_sim(station_urdf, camera_enabled=True, render_process=False, camera_latency=0.0)
+    b = make_sim(station_urdf, camera_enabled=True, render_process=True, camera_latency=0.0)
+    try:
+        for s in (a, b):
+            old = s.spawn_bottle(URDF_BOTTLE, s.belt_path.point(-0.15, 0.02), color=(0.9, 0.1, 0.1, 1.0))
+            s.remove_bottle(old.id)
+            s.spawn_bottle(URDF_BOTTLE, s.belt_path.point(-0.10, -0.02), color=(0.1, 0.8, 0.1, 1.0))
+            s.step()
+        (_, img_a), (_, img_b) = a.camera_frames()[0], b.camera_frames()[0]
+        assert np.abs(img_a.astype(int) - img_b).max() == 0
+        red = (img_a[..., 0] > 150) & (img_a[..., 1] < 80)
+        green = (img_a[..., 1] > 150) & (img_a[..., 0] < 80)
+        assert red.sum() == 0 and green.sum() > 200, "only the new (green) bottle is in view"
+    finally:
+        a.close()
+        b.close()

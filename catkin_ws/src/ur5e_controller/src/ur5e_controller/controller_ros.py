@@ -360,6 +360,7 @@ class ControllerNode:
                     self._busy_spans[-1][1] = rospy.get_time()
                 self.state, self.target, self.progress = "idle", 0, 0
                 self._publish_status()
+                next_param = 0.0  # the pick's close and release may have changed it: read it now
 
     def _ensure_home(self, tol: float = 0.01):
         """After a pick that ended away from home (an aborted motion), send the arm home: the

@@ -4,7 +4,8 @@ Action `movement` (ur5e_station_msgs/Movement): move the TCP to a point and pick
   pick:  plan (joint-space approach above the point, straight descent to the grasp pose around
          the lip); fail fast if it takes longer than max_duration; execute through the arm's
          FollowJointTrajectory action; at close_gripper_time minus the gripper's closing time
-         (measured from the gripper at start-up) send the close through GripperCommand
+         (measured from the gripper at start-up, then kept in step with every close and release
+         the fingers make: closing_time.py) send the close through GripperCommand
          (close_gripper_time 0: close on arrival); then lift and go home. success: the gripper
          holds something (stalled on it, gap above hold_min_gap).
   pick, strategy "follow" (velocity vx, vy, vz of the lip at x, y, z at sim time point_time):
@@ -23,6 +24,8 @@ stops the arm smoothly (the arm controller's own cancel) and ends the goal preem
 stamped ahead of the clock counts as stamped now (see _ActionServer). joint_states with NaN or
 mismatched lengths are ignored.
 
+Params: ~learn_closing_time (default true), ~learn_from_release (default true); the closing time
+in use is published as ~gripper_closing_time.
 Also: service ~go_home (std_srvs/Trigger). Uses: joint_states, TF, the arm's and gripper's actions,
 robot_description (collision model). Camera-free and ground-truth-free: it only moves the arm.
 """
@@ -60,6 +63,7 @@ from ur5e_motion.planner import MotionPlanner
 from ur5e_motion.trajectory import PlanningError
 
 from . import conversions as cv
+from .closing_time import ClosingTimeLearner, stroke_speed
 
 
 class Aborted(Exception):
@@ -125,9 +129,13 @@ class MovementServer:
             if not client.wait_for_server(rospy.Duration(60.0)):
                 raise MotionError(f"no {name} action server")
         self._wait_joint_state()
-        self._v_ref, self._last_T_est = None, None
+        self._v_ref = None
         self.closing_time = self.measure_closing_time()
         self.closing_time_ref = self.closing_time
+        # every later stroke (pick closes, place releases) checks it: closing_time.py says how
+        self._learner = (ClosingTimeLearner(self.closing_time, self._v_ref) if self._v_ref
+                         and g("learn_closing_time", True) else None)
+        self._learn_from_release = bool(g("learn_from_release", True))
         rospy.set_param("~gripper_closing_time", self.closing_time)  # for the controller's timing
         rospy.loginfo("movement: gripper closing time measured: %.3f s", self.closing_time)
 
@@ -216,16 +224,8 @@ class MovementServer:
     def _closing_speed(self, t, gap, lo: float = 0.035) -> Optional[float]:
         """The fingers' closing speed (m/s of gap) where they move freely: between `lo` (above the
         widest lip) and nearly open; None with too few samples there."""
-        if len(t) == 0:
-            return None
-        hi = self.cfg.gripper_open_gap - 0.005
-        sel = (gap > lo) & (gap < hi)
-        # the fingers must have passed through the whole window (a close that stalled on
-        # something wider, or began part-closed, says nothing of the speed)
-        if sel.sum() < 4 or gap.max() < hi or gap.min() > lo or np.ptp(t[sel]) <= 0:
-            return None
-        v = -float(np.polyfit(t[sel], gap[sel], 1)[0])
-        return v if v > 1e-4 else None
+        s = stroke_speed(t, gap, lo, self.cfg.gripper_open_gap - 0.005)
+        return s[0] if s is not None else None
 
     def _close_for_pick(self):
         """Send the pick's close and log the fingers' joint states while they move."""
@@ -233,25 +233,21 @@ class MovementServer:
             self._js_log = []
         self._grip(0.0, self.cfg.grip_effort, wait=False)
 
-    def _learn_closing_time(self):
-        """Every pick's close is also a measurement: if the fingers moved slower or faster than at
-        start-up (a worn or slowed gripper), the closing time the close is timed with follows it
-        (and ~gripper_closing_time, which the controller reads before each pick)."""
+    def _learn_closing_time(self, what: str = "pick close", lo: float = 0.035, hi: Optional[float] = None):
+        """Every stroke is also a measurement (closing_time.py): if the fingers moved slower or
+        faster than at start-up (a worn or slowed gripper), the closing time the closes are timed
+        with follows it, and so does ~gripper_closing_time, which the controller reads before each
+        pick. `lo`, `hi`: the gap window where the fingers move freely in this stroke."""
         with self._js_lock:
             log, self._js_log = self._js_log, None
-        v = self._closing_speed(*self._gap_samples(log))
-        if v is None or not self._v_ref:
+        if self._learner is None:
             return
-        T = float(np.clip(self.closing_time_ref * self._v_ref / v, 0.2, 10.0))
-        last, self._last_T_est = self._last_T_est, T
-        # two closes in a row agreeing (within 5 %) on a change: one close slowed by touching a
-        # neighbouring bottle does not move it
-        if abs(T - self.closing_time) > 0.03 and last is not None and abs(T - last) <= 0.05 * T:
-            T = 0.5 * (T + last)
-            rospy.logwarn("movement: the gripper closed at %.0f mm/s (%.0f at start-up) twice: closing time now %.3f s "
-                          "(was %.3f)", 1000 * v, 1000 * self._v_ref, T, self.closing_time)
-            self.closing_time = T
-            rospy.set_param("~gripper_closing_time", T)
+        hi = self.cfg.gripper_open_gap - 0.005 if hi is None else hi
+        why = self._learner.observe(stroke_speed(*self._gap_samples(log), lo, hi))
+        if why:
+            self.closing_time = self._learner.closing_time
+            rospy.logwarn("movement: the gripper's %s was %s", what, why)
+            rospy.set_param("~gripper_closing_time", self.closing_time)
 
     def _grip(self, gap, effort=0.0, wait=True, timeout=10.0):
         self.grip.send_goal(GripperCommandGoal(command=GripperCommand(position=float(gap), max_effort=float(effort))))
@@ -549,7 +545,15 @@ class MovementServer:
             self._run(tr, gh, "place")
             res.target_reached_time = rospy.get_time()
             self._feedback(gh, MovementFeedback.TARGET_REACHED)
-            r = self._grip(self.cfg.release_gap, wait=True)
+            if self._learn_from_release:
+                with self._js_lock:
+                    self._js_log = []
+            try:
+                r = self._grip(self.cfg.release_gap, wait=True)
+            finally:
+                if self._learn_from_release:
+                    # opening from the lip: free of contact from just above the widest lip
+                    self._learn_closing_time("release", lo=0.03, hi=self.cfg.release_gap - 0.003)
             res.gripper_done_time = rospy.get_time()
             res.gripper_gap = r.position if r is not None else float("nan")
             self._feedback(gh, MovementFeedback.GRIPPER_DONE)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
@@ -94,6 +94,7 @@ class Bottle:
     last_pose: Tuple = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
     last_lip: Tuple = (0.0, 0.0, 0.0)
     last_twist: Tuple = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    model: str = field(default="", repr=False)   # the URDF text it was spawned from (its body's pool)
 
 
 @dataclass
@@ -126,6 +127,12 @@ class BottleRegistry:
         self.bottles: Dict[int, Bottle] = {}
         self._next_id = 1
         self._by_body: Dict[int, int] = {}
+        # Removed bottles' bodies are parked and reused by the next bottle of the same model:
+        # PyBullet does not free all of a loaded URDF's memory on removeBody (~14 kB a body,
+        # measured), which a station spawning a bottle a second for hours would pile up.
+        self._pool: Dict[str, List[int]] = {}      # model (URDF text) -> parked body ids
+        self._body_info: Dict[int, tuple] = {}     # body -> (link masses, visual colours, inertial pose)
+        self.keep_removed = 120.0                  # s a removed bottle's record is kept (recent(), faults)
 
     # ---------------------------------------------------------------- spawning
     def spawn(self, t: float, urdf: str, position, quat=(0, 0, 0, 1), name: str = "",
@@ -143,33 +150,45 @@ class BottleRegistry:
         if name and any(b.name == name and not b.removed for b in self.bottles.values()):
             raise ValueError(f"a bottle named '{name}' already exists")
         lip = lip_offset(urdf)
-        body = LoadedBody(cid, urdf, fixed_base=False, find_package=self.find_package,
-                          flags=pb.URDF_MERGE_FIXED_LINKS)
-        dyn = pb.getDynamicsInfo(body.id, -1, physicsClientId=cid)
-        mass = float(dyn[0])
-        for li in [-1] + list(range(pb.getNumJoints(body.id, physicsClientId=cid))):
-            mass += 0.0 if li == -1 else float(pb.getDynamicsInfo(body.id, li, physicsClientId=cid)[0])
-            pb.changeDynamics(body.id, li, lateralFriction=self.friction, spinningFriction=0.001,
-                              rollingFriction=0.0005, restitution=0.0, physicsClientId=cid)
-        ipos, iorn = dyn[3], dyn[4]
+        pooled = self._pool.get(urdf)
+        if pooled:
+            body_id = pooled.pop()
+            masses, colours, (ipos, iorn) = self._body_info[body_id]
+            for li, m in masses.items():  # parked static: dynamic again
+                pb.changeDynamics(body_id, li, mass=m, physicsClientId=cid)
+        else:
+            body_id = LoadedBody(cid, urdf, fixed_base=False, find_package=self.find_package,
+                                 flags=pb.URDF_MERGE_FIXED_LINKS).id
+            masses = {}
+            for li in [-1] + list(range(pb.getNumJoints(body_id, physicsClientId=cid))):
+                masses[li] = float(pb.getDynamicsInfo(body_id, li, physicsClientId=cid)[0])
+                pb.changeDynamics(body_id, li, lateralFriction=self.friction, spinningFriction=0.001,
+                                  rollingFriction=0.0005, restitution=0.0, physicsClientId=cid)
+            dyn = pb.getDynamicsInfo(body_id, -1, physicsClientId=cid)
+            ipos, iorn = tuple(dyn[3]), tuple(dyn[4])
+            colours = [(vs[1], tuple(vs[7])) for vs in pb.getVisualShapeData(body_id, physicsClientId=cid)]
+            self._body_info[body_id] = (masses, colours, (ipos, iorn))
+        mass = float(sum(masses.values()))
         # place the base link frame (bottom centre) at the requested pose
         com_p, com_q = pb.multiplyTransforms(position.tolist(), quat.tolist(), ipos, iorn)
-        pb.resetBasePositionAndOrientation(body.id, com_p, com_q, physicsClientId=cid)
-        if velocity is not None:
-            pb.resetBaseVelocity(body.id, list(map(float, velocity)), [0, 0, 0], physicsClientId=cid)
+        pb.resetBasePositionAndOrientation(body_id, com_p, com_q, physicsClientId=cid)
+        lin = [0.0, 0.0, 0.0] if velocity is None else list(map(float, velocity))
+        pb.resetBaseVelocity(body_id, lin, [0, 0, 0], physicsClientId=cid)
         if color is not None and len(color) == 4 and color[3] > 0:
-            for vs in pb.getVisualShapeData(body.id, physicsClientId=cid):
-                pb.changeVisualShape(body.id, vs[1], rgbaColor=list(color), physicsClientId=cid)
+            for link, _ in colours:
+                pb.changeVisualShape(body_id, link, rgbaColor=list(color), physicsClientId=cid)
         else:
-            vis = pb.getVisualShapeData(body.id, physicsClientId=cid)
-            color = tuple(vis[0][7]) if vis else (0.5, 0.5, 0.5, 1.0)
+            for link, rgba in colours:  # the model's own (a reused body may have been painted)
+                pb.changeVisualShape(body_id, link, rgbaColor=list(rgba), physicsClientId=cid)
+            color = colours[0][1] if colours else (0.5, 0.5, 0.5, 1.0)
         bid = self._next_id
         self._next_id += 1
-        b = Bottle(id=bid, name=name or f"bottle_{bid}", body=body.id, mass=mass, lip_offset=lip,
+        b = Bottle(id=bid, name=name or f"bottle_{bid}", body=body_id, mass=mass, lip_offset=lip,
                    inertial_pos=tuple(ipos), inertial_orn=tuple(iorn), lip_diameter=float(lip_diameter),
                    height=float(height), color=tuple(float(c) for c in color), spawn_time=t, state_since=t)
+        b.model = urdf
         self.bottles[bid] = b
-        self._by_body[body.id] = bid
+        self._by_body[body_id] = bid
         self._refresh(b)
         b.state = self._classify(b, None)
         return b
@@ -178,10 +197,25 @@ class BottleRegistry:
         b = self.bottles.get(bid)
         if b is None or b.removed:
             raise KeyError(f"no live bottle with id {bid}")
-        self.pb.removeBody(b.body, physicsClientId=self.client)
+        self._park(b.body)
+        self._pool.setdefault(b.model, []).append(b.body)
         self._by_body.pop(b.body, None)
         b.removed, b.removed_time = True, t
         return b
+
+    def _park(self, body: int) -> None:
+        """Out of the world until reused: static (mass 0: no gravity, nothing moves it), far below
+        the floor, each body at its own spot (static bodies do not collide with each other)."""
+        pb, cid = self.pb, self.client
+        for li in self._body_info[body][0]:
+            pb.changeDynamics(body, li, mass=0.0, physicsClientId=cid)
+        pb.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=cid)
+        pb.resetBasePositionAndOrientation(body, [50.0 + 0.5 * (body % 200), 50.0 + 0.5 * (body // 200), -50.0],
+                                           [0, 0, 0, 1], physicsClientId=cid)
+
+    def pooled(self) -> int:
+        """Parked bodies waiting for reuse."""
+        return sum(len(v) for v in self._pool.values())
 
     # ---------------------------------------------------------------- queries
     def live(self) -> List[Bottle]:
@@ -235,6 +269,8 @@ class BottleRegistry:
         events: List[BottleEvent] = []
         for b in list(self.bottles.values()):
             if b.removed:
+                if t - b.removed_time > self.keep_removed:
+                    del self.bottles[b.id]
                 continue
             self._refresh(b)
             new = self._classify(b, attached_body)

@@ -75,6 +75,8 @@ def _worker(conn, init):
         cam = SimCamera(pb, cid, init["camera"], noise_sigma=init["noise"], seed=init["seed"],
                         lighting=init["lighting"])
         bodies: Dict[int, int] = {}
+        models: Dict[int, str] = {}        # body -> its URDF text
+        pool: Dict[str, List[int]] = {}    # URDF text -> parked bodies (reused: see bottles.py)
         conn.send(("ready", None))
     except Exception:
         conn.send(("error", traceback.format_exc()))
@@ -99,15 +101,20 @@ def _worker(conn, init):
                 conn.send(("frame", (seq, img, time.perf_counter() - t0)))
             elif kind == "add":
                 _, key, urdf, color = msg
-                b = LoadedBody(cid, urdf, fixed_base=False, flags=pb.URDF_MERGE_FIXED_LINKS).id  # as the physics
+                if pool.get(urdf):
+                    b = pool[urdf].pop()
+                else:
+                    b = LoadedBody(cid, urdf, fixed_base=False, flags=pb.URDF_MERGE_FIXED_LINKS).id  # as the physics
+                    models[b] = urdf
                 if color is not None:
                     for vs in pb.getVisualShapeData(b, physicsClientId=cid):
                         pb.changeVisualShape(b, vs[1], rgbaColor=list(color), physicsClientId=cid)
                 bodies[key] = b
             elif kind == "remove":
                 b = bodies.pop(msg[1], None)
-                if b is not None:
-                    pb.removeBody(b, physicsClientId=cid)
+                if b is not None:  # parked out of sight, for the next bottle of its model
+                    pb.resetBasePositionAndOrientation(b, [50.0, 50.0, -50.0], [0, 0, 0, 1], physicsClientId=cid)
+                    pool.setdefault(models[b], []).append(b)
             elif kind == "lighting":
                 cam.lighting = msg[1]
             elif kind == "quit":
