@@ -164,24 +164,32 @@ class TestMovement(unittest.TestCase):
         home = rospy.ServiceProxy("movement/go_home", Trigger)()
         self.assertTrue(home.success, home.message)
 
-    def test_5_a_slower_gripper_is_learned_from_the_picks_closes(self):
+    def test_5_a_slower_gripper_is_learned_from_one_close_and_from_a_release(self):
         """The gripper gets 1.5 times slower (the simulator's gripper_slow fault): after one free
-        close the server times its closes with the new closing time and publishes it; back to
-        normal speed, one more close brings it back."""
+        close the server times its closes with the new closing time and publishes it. Back to
+        normal speed, the next place's release (opening from closed) brings it back."""
         from ur5e_station_msgs.srv import InjectFault
 
         inject = rospy.ServiceProxy("sim/inject_fault", InjectFault)
         T0 = rospy.get_param("/movement/gripper_closing_time")
-        for factor in (1.5, 1.0):
-            r = inject(kind="gripper_slow", start=rospy.get_time(), duration=0.0, params_yaml=f"{{factor: {factor}}}")
-            self.assertTrue(r.success, r.message)
-            # closes on nothing: the fingers run the whole stroke
-            state, result, fb = self.send(self.pick_goal((0.3, 0.5, 0.90), close_in=3.0))
-            self.assertEqual(state, GoalStatus.ABORTED, result.reason)
-            self.assertIn("closed on nothing", result.reason)
-            T = rospy.get_param("/movement/gripper_closing_time")
-            self.assertAlmostEqual(T / T0, factor, delta=0.1 * factor,
-                                   msg=f"gripper {factor}x slower: closing time {T0:.3f} -> {T:.3f} s after one close")
+        r = inject(kind="gripper_slow", start=rospy.get_time(), duration=0.0, params_yaml="{factor: 1.5}")
+        self.assertTrue(r.success, r.message)
+        # closes on nothing: the fingers run the whole stroke
+        state, result, fb = self.send(self.pick_goal((0.3, 0.5, 0.90), close_in=3.0))
+        self.assertEqual(state, GoalStatus.ABORTED, result.reason)
+        self.assertIn("closed on nothing", result.reason)
+        T = rospy.get_param("/movement/gripper_closing_time")
+        self.assertAlmostEqual(T / T0, 1.5, delta=0.15, msg=f"gripper 1.5x slower: closing time {T0:.3f} -> {T:.3f} s "
+                                                           "after one close")
+        r = inject(kind="gripper_slow", start=rospy.get_time(), duration=0.0, params_yaml="{factor: 1.0}")
+        self.assertTrue(r.success, r.message)
+        place = self.motion["place"]
+        state, result, fb = self.send(MovementGoal(frame_id=place["frame_id"], x=place["xyz"][0], y=place["xyz"][1],
+                                                   z=place["xyz"][2], pick=False, max_duration=5.0))
+        self.assertEqual(state, GoalStatus.SUCCEEDED, result.reason)
+        T = rospy.get_param("/movement/gripper_closing_time")
+        self.assertAlmostEqual(T / T0, 1.0, delta=0.1, msg=f"gripper back to normal: closing time {T:.3f} s after the "
+                                                          f"release (start-up {T0:.3f} s)")
 
 if __name__ == "__main__":
     rostest.rosrun("ur5e_controller", "test_movement", TestMovement)
