@@ -146,6 +146,22 @@ class TestMovement(unittest.TestCase):
         home = rospy.ServiceProxy("movement/go_home", Trigger)()
         self.assertTrue(home.success, home.message)
 
+    def test_3b_go_home_at_once_after_a_cancel(self):
+        """Right after a cancelled motion (the arm may still be settling) go home must work: the
+        server starts the trajectory where the arm is once it is at rest (the arm controller
+        refuses a start that is not the arm's position)."""
+        self.client.send_goal(self.pick_goal((0.4, 0.5, 0.90), close_in=6.0))
+        t0 = rospy.get_time()
+        while 2 not in self.progress() and rospy.get_time() - t0 < 10:
+            time.sleep(0.01)
+        self.wait_sim(0.4)
+        self.client.cancel_goal()
+        self.assertTrue(self.client.wait_for_result(rospy.Duration(30)), "no result after the cancel")
+        home = rospy.ServiceProxy("movement/go_home", Trigger)()
+        self.assertTrue(home.success, home.message)
+        self.assertLess(np.abs(np.array(self.js.position[:6]) - self.motion["home_joints"]).max(), 0.01,
+                        "go home said home but the arm is not there")
+
     def test_4_malformed_goals_are_rejected_with_a_reason(self):
         cases = {
             "NaN": MovementGoal(frame_id="world", x=math.nan, y=0.5, z=0.9, pick=False, max_duration=5),

@@ -121,6 +121,7 @@ class ControllerNode:
         self._target_goal = None
         self._refused = {}               # track id -> why auto mode could not make its goal
         self._busy_spans = []            # [start, end] sim times the arm was picking (end None: now)
+        self._needs_home = False         # a go home failed: the worker tries again
         # every attempt and every bottle that passed, on disk as it happens (survives a crash)
         self.log = PickLog(os.path.expanduser(g("pick_log", "~/.ros/ur5e_station/pick_log.csv")))
         self._log("start", rospy.get_time(), reason=f"controller started ({self.mode} mode, strategy {self.strategy})")
@@ -315,12 +316,25 @@ class ControllerNode:
             self._place_if_holding()
         except Exception as e:
             rospy.logerr("controller: placing the bottle held at start failed: %s", e)
-        next_param = 0.0
+        next_param = next_home = 0.0
         while not rospy.is_shutdown():
             time.sleep(r_wait)
             if time.time() >= next_param:  # the movement server learns the closing time from each close
                 next_param = time.time() + 1.0
                 self._refresh_closing_time()
+            if self._needs_home and time.time() >= next_home:
+                # a go home failed after a pick: away from home the camera's frames are not used,
+                # so nothing would be picked again; keep trying (every 2 s)
+                next_home = time.time() + 2.0
+                try:
+                    self._ensure_home()
+                except Exception as e:
+                    self._needs_home = True
+                    rospy.logerr("controller: cannot get the arm home: %s", e)
+                if self._needs_home:
+                    continue
+                self.state, self.message = "idle", "back home"
+                self._publish_status()
             with self._lock:
                 tid, self._request = self._request, None
             chosen = None
@@ -352,7 +366,8 @@ class ControllerNode:
             try:
                 self._ensure_home()
             except Exception as e:
-                rospy.logerr("controller: cannot get the arm home: %s", e)
+                self._needs_home = True
+                rospy.logerr("controller: cannot get the arm home: %s (trying again in 2 s)", e)
             finally:
                 with self._lock:
                     self._busy = False
@@ -367,12 +382,14 @@ class ControllerNode:
         camera sees the belt from there, and the next pick plans from there."""
         q = np.asarray(self.joints(), float)
         if np.max(np.abs(q - np.asarray(self.mcfg.home_joints))) <= tol:
+            self._needs_home = False
             return
         self.state, self.message = "homing", "returning home"
         self._publish_status()
         res = self._go_home()
+        self._needs_home = not res.success
         if not res.success:
-            rospy.logwarn("controller: go home failed: %s", res.message)
+            rospy.logwarn("controller: go home failed: %s (trying again in 2 s)", res.message)
 
     def _event(self, kind, goal, success=False, cause="", reason=""):
         e = PickEvent(attempt=self.attempts, track_id=self.target, event=kind, success=success, cause=cause, reason=reason)

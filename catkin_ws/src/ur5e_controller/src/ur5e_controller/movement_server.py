@@ -181,6 +181,23 @@ class MovementServer:
                 raise Aborted("no joint state of the arm") from None
             return None
 
+    def settled_joints(self, timeout: float = 2.0, tol: float = 2e-4, span: float = 0.05) -> np.ndarray:
+        """The arm's joints once it is at rest: two joint states `span` s of sim time apart within
+        `tol` rad (a trajectory starts at the measured position; after an aborted or blocked
+        motion the arm is still moving for a moment, and the arm controller refuses a start that
+        is not where the arm is). After `timeout` s of sim time, the newest joints."""
+        end = rospy.get_time() + timeout
+        q_prev, t_prev = self.joints(), rospy.get_time()
+        while rospy.get_time() < end and not rospy.is_shutdown():
+            time.sleep(self.poll)
+            if rospy.get_time() - t_prev < span:
+                continue
+            q = self.joints()
+            if np.max(np.abs(q - q_prev)) <= tol:
+                return q
+            q_prev, t_prev = q, rospy.get_time()
+        return self.joints()
+
     def gap(self) -> Optional[float]:
         with self._js_lock:
             m = self._js
@@ -570,11 +587,17 @@ class MovementServer:
             busy = self._active is not None or self._pending is not None
         if busy:
             return TriggerResponse(success=False, message="busy with a movement goal")
-        try:
-            tr = self.planner.plan_home(self.joints(), gap=self.gap())
-            self.arm.send_goal_and_wait(FollowJointTrajectoryGoal(trajectory=cv.trajectory_msg(tr, self.joint_names)),
-                                        rospy.Duration(tr.duration + 10.0))
-        except (PlanningError, MotionError, Aborted) as e:
-            return TriggerResponse(success=False, message=str(e))
-        ok = self.arm.get_state() == GoalStatus.SUCCEEDED
-        return TriggerResponse(success=ok, message="home" if ok else "the arm did not reach home")
+        why = "the arm did not reach home"
+        for _ in range(2):  # once more if the arm controller refused the start (the arm still moving)
+            try:
+                tr = self.planner.plan_home(self.settled_joints(), gap=self.gap())
+                self.arm.send_goal_and_wait(FollowJointTrajectoryGoal(trajectory=cv.trajectory_msg(tr, self.joint_names)),
+                                            rospy.Duration(tr.duration + 10.0))
+            except (PlanningError, MotionError, Aborted) as e:
+                return TriggerResponse(success=False, message=str(e))
+            if self.arm.get_state() == GoalStatus.SUCCEEDED:
+                return TriggerResponse(success=True, message="home")
+            r = self.arm.get_result()
+            why = f"the arm did not reach home ({r.error_string if r is not None and r.error_string else 'no reason'})"
+            rospy.logwarn("movement: go home: %s", why)
+        return TriggerResponse(success=False, message=why)
