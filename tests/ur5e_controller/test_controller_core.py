@@ -162,7 +162,8 @@ def test_follow_goal_predicts_the_lip_and_its_velocity_at_the_follow_plans_grasp
 def test_the_settled_belt_estimate_stands_in_while_the_camera_is_away():
     """After 3 s of frames the belt estimate is settled; the camera then looks elsewhere for 3 s
     (a pick) and comes back: the first frames' own estimate rests on a fraction of a second of
-    history, so the settled one is used, and picking stays possible."""
+    history, so the settled one is used once the fresh one agrees with it (a fifth of a second),
+    and picking goes on."""
     scene = Scene(speed=SPEED, spacing=0.08, lateral=0.01, y0=-0.5, z=LIP_Z, s_start=-1.0, s_end=1.0, seed=2)
     cam = camera()
     T = look_down_pose(0.15, -0.5, LIP_Z + 0.30)
@@ -177,10 +178,45 @@ def test_the_settled_belt_estimate_stands_in_while_the_camera_is_away():
             per.update(t, px, T)
         if t >= 3.0 and per.belt is not None and per.belt.stamp < 3.0:
             held = per.belt
-        if 6.0 <= t < 6.3:  # just back: fresh tracks only
+        if 6.0 <= t < 6.1:  # the first frames back: nothing fresh to check the held estimate against
+            assert not per.ready, "the held estimate is not picked with before the camera confirms it"
+        if 6.25 <= t < 6.5:  # just back: fresh tracks only, their own estimate valid but short
             assert per.ready and per.belt.stamp < 3.0, "the settled estimate stands in"
     assert per.ready and per.belt.stamp > 7.8, "a fresh estimate takes over once it has settled"
     assert held.speed == pytest.approx(SPEED, rel=0.02)
+
+
+def test_a_belt_that_changed_speed_while_the_camera_was_away_is_not_taken_for_the_old_one():
+    """As above, but the belt went from 0.10 to 0.13 m/s while the camera looked elsewhere: the
+    first fresh estimate disagrees with the held one, which is dropped; picking waits until the
+    fresh one has settled, at the new speed (the held one would put a 2 s prediction 6 cm off)."""
+    import dataclasses
+
+    @dataclasses.dataclass
+    class Changing(Scene):
+        t_change: float = 4.0
+        speed2: float = 0.13
+
+        def travel(self, t):
+            return self.speed * min(t, self.t_change) + self.speed2 * max(0.0, t - self.t_change)
+
+    scene = Changing(speed=SPEED, spacing=0.08, lateral=0.01, y0=-0.5, z=LIP_Z, s_start=-1.0, s_end=1.0, seed=2)
+    cam = camera()
+    T = look_down_pose(0.15, -0.5, LIP_Z + 0.30)
+    per = Perception(cam, tcfg.load(), "base")
+    back_ready = []
+    for t, px, _lab, _n in pixel_frames(scene, cam, T, FPS, 9.0, noise_px=0.3, seed=4):
+        if t < 3.0 or t >= 6.0:
+            per.update(t, px, T)
+        if t < 3.0 and per.ready:
+            assert per.belt.speed == pytest.approx(SPEED, rel=0.03)
+        if t >= 6.0:
+            back_ready.append((t, per.ready, per.belt.speed if per.ready else None))
+    assert per.belt_changes == 1
+    used = [(t, v) for t, ok, v in back_ready if ok]
+    assert used and all(v == pytest.approx(0.13, rel=0.03) for _t, v in used), \
+        f"picking must not use the old speed after the change: {used[:5]}"
+    assert used[0][0] < 7.5, "a fresh estimate settles again within about a second and a half"
 
 
 def test_auto_goal_passes_over_candidates_whose_goal_cannot_be_made(seen, planner):

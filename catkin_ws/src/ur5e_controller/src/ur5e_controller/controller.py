@@ -61,13 +61,21 @@ class Perception:
     """Detections -> tracks -> belt velocity -> predictions (one per camera frame)."""
 
     def __init__(self, camera: CameraModel, cfg: Optional[dict] = None, frame: str = "base",
-                 settled_span: float = 1.0, hold_time: float = 10.0):
+                 settled_span: float = 1.0, hold_time: float = 10.0, change_sigma: float = 4.0,
+                 change_fraction: float = 0.05):
         """settled_span: s of track history a belt estimate needs to be trusted for picking;
         hold_time: s the last such estimate stands in while the camera sees too little (the arm
-        away picking, just back): the belt does not change speed in a few seconds (a change
-        shows once the estimate settles again)."""
+        away picking, just back), once the fresh estimate is valid (min_span of history) and
+        agrees with it; if the fresh one disagrees, by more than change_sigma of their combined
+        standard deviations and more than change_fraction of the held speed (the belt changed
+        speed while the camera was away), the held one is dropped, and picking waits until the
+        fresh one has settled. Before the fresh one is valid, the held one is shown but `ready`
+        is False."""
         self.settled_span, self.hold_time = float(settled_span), float(hold_time)
+        self.change_sigma, self.change_fraction = float(change_sigma), float(change_fraction)
+        self.belt_changes = 0   # held estimates dropped because the fresh one disagreed
         self._held = None
+        self._checked = True    # the belt estimate in use agrees with what the camera sees now
         self.cfg = cfg or tcfg.load()
         self.camera = camera
         self.lip_z = tcfg.heights(self.cfg).lip_plane_z(frame)
@@ -97,15 +105,31 @@ class Perception:
         if b is not None and b.valid and b.span >= self.settled_span:
             self._held = b
             return b
+        self._checked = True
         if self._held is not None and stamp - self._held.stamp <= self.hold_time:
+            if b is not None and b.valid:
+                if self._disagree(b, self._held):
+                    self._held = None
+                    self.belt_changes += 1
+                    return b
+                return self._held
+            # too little fresh history to compare yet (the first frames back): shown, not picked with
+            self._checked = False
             return self._held
         return b
+
+    def _disagree(self, fresh, held) -> bool:
+        dv = float(np.linalg.norm(np.asarray(fresh.velocity, float)[:2] - np.asarray(held.velocity, float)[:2]))
+        sigma = math.hypot(fresh.speed_std, held.speed_std)
+        if not (math.isfinite(dv) and math.isfinite(sigma)):
+            return False
+        return dv > self.change_sigma * sigma and dv > self.change_fraction * held.speed
 
     @property
     def ready(self) -> bool:
         """Is the belt's motion known well enough to pick (a settled estimate, fresh or held)?"""
         b = self.belt
-        return b is not None and b.valid and b.span >= self.settled_span
+        return b is not None and b.valid and b.span >= self.settled_span and self._checked
 
     def confirmed(self) -> List[Track]:
         return [t for t in self.tracks if t.id >= 0 and t.status in CONFIRMED_STATES]
