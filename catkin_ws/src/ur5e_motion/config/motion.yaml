@@ -30,7 +30,7 @@ acceleration_scaling: 1.0
 trajectory_dt: 0.02                  # s between the points sent to the arm
 collision_margin: 0.005              # m: closer than this to the station is a collision
 gripper_open_gap: 0.085              # m: open before a pick
-release_gap: 0.060                   # m: opened this far to let a bottle go (faster than fully)
+release_gap: 0.050                   # m: opened this far to let a bottle go (faster than fully; 30 mm around the 20 mm lip)
 follow:                              # picking while moving with the bottle (ur5e_motion.follow; the original's 5.4)
   # intercept: the joint-space approach ends above the bottle already moving with it (no dwell,
   # no speed ramp); match: it ends at rest ahead of the bottle, then the TCP ramps up to the
