@@ -219,6 +219,21 @@ def test_a_belt_that_changed_speed_while_the_camera_was_away_is_not_taken_for_th
     assert used[0][0] < 7.5, "a fresh estimate settles again within about a second and a half"
 
 
+def test_nothing_is_planned_from_tracks_older_than_the_newest_frames(seen, planner):
+    """Back from a pick the tracks and the belt estimate are those of before it until frames at
+    the observation pose come in: no goal from them (the belt may have changed meanwhile)."""
+    scene, per, now = seen
+    picker = PickPlanner(planner, CLOSING)
+    q = MCFG.home_joints
+    assert per.fresh(now) and choose_auto(per, picker, now, q, np.random.default_rng(0), set()) is not None
+    later = now + 3.0
+    assert not per.fresh(later)
+    assert choose_auto(per, picker, later, q, np.random.default_rng(0), set()) is None
+    with pytest.raises(NoGoal) as e:
+        picker.goal(per, per.confirmed()[0], later, q)
+    assert e.value.cause == "prediction" and "no camera frame" in str(e.value)
+
+
 def test_auto_goal_passes_over_candidates_whose_goal_cannot_be_made(seen, planner):
     scene, per, now = seen
     picker = PickPlanner(planner, CLOSING)

@@ -84,6 +84,7 @@ class Perception:
         self.tracks: List[Track] = []
         self.belt = None
         self.frames = 0
+        self.last_stamp = -math.inf   # the newest frame's stamp (s)
         self.skipped_off_pose = 0
         self.gone: List[Track] = []     # confirmed tracks the last update dropped (they passed)
         self._confirmed = {}
@@ -94,6 +95,7 @@ class Perception:
         self.belt = self._settled(self.tracker.belt_velocity(stamp), stamp)
         self.predictor.update(self.tracks, self.belt, stamp)
         self.frames += 1
+        self.last_stamp = max(self.last_stamp, float(stamp))
         now = {t.id: t for t in self.confirmed()}
         self.gone = [t for i, t in self._confirmed.items() if i not in now]
         self._confirmed = now
@@ -124,6 +126,12 @@ class Perception:
         if not (math.isfinite(dv) and math.isfinite(sigma)):
             return False
         return dv > self.change_sigma * sigma and dv > self.change_fraction * held.speed
+
+    def fresh(self, now: float, max_age: float = 0.5) -> bool:
+        """Has a frame been seen in the last `max_age` s? Back from a pick, the tracks and the
+        belt estimate are those of before it until the first frames at the observation pose are
+        in (the belt may have changed speed meanwhile): nothing is planned from them."""
+        return now - self.last_stamp <= max_age
 
     @property
     def ready(self) -> bool:
@@ -191,6 +199,9 @@ class PickPlanner:
     def goal(self, perception: Perception, track: Track, now: float, q_now: Sequence[float]) -> PickGoal:
         if not perception.ready:
             raise NoGoal("prediction", "the belt's motion is not settled yet (too little track history)")
+        if not perception.fresh(now):
+            raise NoGoal("prediction", f"no camera frame for {now - perception.last_stamp:.2f} s (the arm away, or "
+                                       "the camera silent): the tracks are not current")
         if self.strategy == "follow":
             return self.follow_goal(perception, track, now, q_now)
         return self.wait_goal(perception, track, now, q_now)
@@ -283,8 +294,8 @@ def choose_auto(perception: Perception, picker: PickPlanner, now: float, q_now, 
                 slack: float = 0.5) -> Optional[Track]:
     """A random confirmed, not yet attempted track whose lip will be reachable `lookahead` s from
     now (default: the picker's last horizon, the time a pick takes to get there)."""
-    if not perception.ready:  # the belt's motion not settled yet (start-up): predictions would be poor
-        return None
+    if not perception.ready or not perception.fresh(now):  # the belt's motion not settled yet (start-up), or
+        return None                                         # no frame since the arm came back
     if lookahead is None:
         lookahead = picker.expected_horizon
     cands = []

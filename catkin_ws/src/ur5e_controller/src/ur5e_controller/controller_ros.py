@@ -200,8 +200,13 @@ class ControllerNode:
                                    self.info.width, self.info.height)
             pixels = pixels[inside]
         with self._lock:
+            changes = self.perception.belt_changes
             tracks = self.perception.update(stamp, pixels, T)
             gone = [t for t in self.perception.gone if t.id not in self._done]
+            if self.perception.belt_changes > changes:
+                rospy.logwarn("controller: the belt's motion changed while the camera was away (now %.3f m/s from "
+                              "%.1f s of fresh tracks): picking waits until the estimate settles",
+                              self.perception.belt.speed, self.perception.belt.span)
         for t in gone:
             self._log("passed", stamp, track_id=t.id, reason=self._why_passed(t), frame=self.frame,
                       pred_x=float(t.position[0]), pred_y=float(t.position[1]), pred_z=float(t.position[2]),
