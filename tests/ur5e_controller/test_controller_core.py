@@ -219,6 +219,20 @@ def test_a_belt_that_changed_speed_while_the_camera_was_away_is_not_taken_for_th
     assert used[0][0] < 7.5, "a fresh estimate settles again within about a second and a half"
 
 
+def test_after_a_short_gap_the_tracks_seen_again_confirm_the_held_estimate():
+    """A 1 s gap (a camera dropout at home): the confirmed tracks are seen again where the held
+    belt estimate carried them, so picking goes on from the first frame back."""
+    scene = Scene(speed=SPEED, spacing=0.08, lateral=0.01, y0=-0.5, z=LIP_Z, s_start=-1.0, s_end=1.0, seed=2)
+    cam = camera()
+    T = look_down_pose(0.15, -0.5, LIP_Z + 0.30)
+    per = Perception(cam, tcfg.load(), "base")
+    for t, px, _lab, _n in pixel_frames(scene, cam, T, FPS, 4.2, noise_px=0.3, seed=4):
+        if t < 3.0 or t >= 4.0:
+            per.update(t, px, T)
+            if t >= 4.0:
+                assert per.ready, f"not ready at {t:.3f} s, 1 s after the gap"
+
+
 def test_nothing_is_planned_from_tracks_older_than_the_newest_frames(seen, planner):
     """Back from a pick the tracks and the belt estimate are those of before it until frames at
     the observation pose come in: no goal from them (the belt may have changed meanwhile)."""

@@ -76,6 +76,8 @@ class Perception:
         self.belt_changes = 0   # held estimates dropped because the fresh one disagreed
         self._held = None
         self._checked = True    # the belt estimate in use agrees with what the camera sees now
+        self._tracks_agree = True  # after a gap: the tracks seen again are where the held estimate put them
+        self.gap = 0.5          # s without frames after which the held estimate is checked again
         self.cfg = cfg or tcfg.load()
         self.camera = camera
         self.lip_z = tcfg.heights(self.cfg).lip_plane_z(frame)
@@ -90,8 +92,15 @@ class Perception:
         self._confirmed = {}
 
     def update(self, stamp: float, pixels: np.ndarray, T_base_cam: np.ndarray) -> List[Track]:
+        before = None
+        if stamp - self.last_stamp > self.gap and self._held is not None:
+            # back after a gap (a pick, a dropout): where the confirmed tracks were last seen
+            self._tracks_agree = False
+            before = {t.id: (np.array(t.last_measurement.position, float), t.last_seen) for t in self.confirmed()}
         rec = self.camera.reconstruct(np.asarray(pixels, float).reshape(-1, 2), T_base_cam, self.lip_z)
         self.tracks = self.tracker.update(stamp, rec.valid_points(), self.camera.view_checker(T_base_cam))
+        if before:
+            self._tracks_agree = self._held_explains(before, stamp)
         self.belt = self._settled(self.tracker.belt_velocity(stamp), stamp)
         self.predictor.update(self.tracks, self.belt, stamp)
         self.frames += 1
@@ -115,10 +124,26 @@ class Perception:
                     self.belt_changes += 1
                     return b
                 return self._held
-            # too little fresh history to compare yet (the first frames back): shown, not picked with
-            self._checked = False
+            # too little fresh history to compare yet (the first frames back): picked with only if
+            # the tracks seen again are where the held estimate carried them
+            self._checked = self._tracks_agree
             return self._held
         return b
+
+    def _held_explains(self, before, stamp: float, tol: float = 0.006) -> bool:
+        """Are the tracks seen again after a gap (at least two) where the held belt estimate
+        carried them from where they were last seen (median within `tol` m)? A belt that changed
+        speed meanwhile puts them centimetres off, or gives them new IDs."""
+        held = self._held
+        if held is None or held.motion is None:
+            return False
+        off = []
+        for t in self.confirmed():
+            if t.id in before and t.last_seen == stamp:
+                p0, t0 = before[t.id]
+                expected = held.displace(p0[None], stamp - t0)[0]
+                off.append(float(np.linalg.norm(np.asarray(t.last_measurement.position, float)[:2] - expected[:2])))
+        return len(off) >= 2 and float(np.median(off)) <= tol
 
     def _disagree(self, fresh, held) -> bool:
         dv = float(np.linalg.norm(np.asarray(fresh.velocity, float)[:2] - np.asarray(held.velocity, float)[:2]))
