@@ -188,6 +188,8 @@ class MovementServer:
         is not where the arm is). After `timeout` s of sim time, the newest joints."""
         end = rospy.get_time() + timeout
         q_prev, t_prev = self.joints(), rospy.get_time()
+        if self._arm_still():
+            return q_prev
         while rospy.get_time() < end and not rospy.is_shutdown():
             time.sleep(self.poll)
             if rospy.get_time() - t_prev < span:
@@ -197,6 +199,18 @@ class MovementServer:
                 return q
             q_prev, t_prev = q, rospy.get_time()
         return self.joints()
+
+    def _arm_still(self, vel_tol: float = 0.002) -> bool:
+        """Do the newest joint states give every arm joint a velocity below vel_tol rad/s?"""
+        with self._js_lock:
+            m = self._js
+        try:
+            if len(m.velocity) != len(m.name):
+                return False
+            idx = {n: i for i, n in enumerate(m.name)}
+            return max(abs(m.velocity[idx[n]]) for n in self.joint_names) < vel_tol
+        except (KeyError, AttributeError, TypeError, ValueError):
+            return False
 
     def gap(self) -> Optional[float]:
         with self._js_lock:
@@ -478,7 +492,7 @@ class MovementServer:
         # home; where the follow ended near the edge of the reach the straight lift may not fit:
         # then home directly (it rises on the way)
         try:
-            back = self.planner.plan_lift_and_home(self.joints(), gap=gap)
+            back = self.planner.plan_lift_and_home(self.settled_joints(), gap=gap)
         except PlanningError:
             back = self.planner.plan_home(self.joints(), gap=gap)
         self._run(back, gh, "lift and home")
@@ -576,7 +590,7 @@ class MovementServer:
             self._feedback(gh, MovementFeedback.GRIPPER_DONE)
             held, gap = True, self.cfg.release_gap
         self._feedback(gh, MovementFeedback.MOVING_HOME)
-        self._run(self.planner.plan_lift_and_home(self.joints(), gap=gap), gh, "lift and home")
+        self._run(self.planner.plan_lift_and_home(self.settled_joints(), gap=gap), gh, "lift and home")
         res.success = bool(held)
         if not held:
             res.reason = (f"the gripper closed on nothing (gap {1000 * res.gripper_gap:.1f} mm): no bottle between the "
