@@ -38,10 +38,10 @@ GRIP_NS = "gripper_controller/gripper_cmd"
 class Recorder:
     """Keeps messages of a topic with the time they came in."""
 
-    def __init__(self, topic, cls):
+    def __init__(self, topic, cls, queue_size=200):
         self.msgs = []
         self.lock = threading.Lock()
-        self.sub = rospy.Subscriber(topic, cls, self._cb, queue_size=200)
+        self.sub = rospy.Subscriber(topic, cls, self._cb, queue_size=queue_size)
 
     def _cb(self, m):
         with self.lock:
@@ -81,7 +81,7 @@ class TestStation(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node("test_station")
         rospy.wait_for_message("clock", Clock, timeout=120)
-        cls.js = Recorder("joint_states", JointState)
+        cls.js = Recorder("joint_states", JointState, queue_size=2000)
         cls.gt = Recorder("sim/ground_truth", BottleStateArray)
         cls.arm = actionlib.SimpleActionClient(ARM_NS, FollowJointTrajectoryAction)
         cls.grip = actionlib.SimpleActionClient(GRIP_NS, GripperCommandAction)
@@ -228,22 +228,32 @@ class TestStation(unittest.TestCase):
     def test_07_gripper_full_close_takes_its_closing_time(self):
         closing = float(rospy.get_param("/ur5e_sim/gripper/closing_time"))
         self.grip.send_goal_and_wait(GripperCommandGoal(command=_gc(0.085)), rospy.Duration(30))
-        self.js.take()
-        self.grip.send_goal(GripperCommandGoal(command=_gc(0.0)))
-        self.assertTrue(self.grip.wait_for_result(rospy.Duration(30)))
-        wait_sim(0.2)
-        res = self.grip.get_result()
-        self.assertTrue(res.reached_goal and not res.stalled, f"close on nothing: {res}")
-        msgs = self.js.take()
-        gap = np.array([m.position[m.name.index("left_finger_joint")] + m.position[m.name.index("right_finger_joint")]
-                        for m in msgs])
-        t = np.array([m.header.stamp.to_sec() for m in msgs])
-        moving = np.nonzero((gap < 0.085 - 0.0005) & (gap > 0.0005))[0]
-        duration = t[moving[-1] + 1] - t[moving[0] - 1]
-        self.assertAlmostEqual(duration, closing, delta=0.1 * closing, msg=f"full close took {duration:.3f} s")
-        self.grip.send_goal_and_wait(GripperCommandGoal(command=_gc(0.085)), rospy.Duration(30))
+        try:
+            self.js.take()
+            self.grip.send_goal(GripperCommandGoal(command=_gc(0.0)))
+            self.assertTrue(self.grip.wait_for_result(rospy.Duration(30)))
+            wait_sim(0.2)
+            res = self.grip.get_result()
+            self.assertTrue(res.reached_goal and not res.stalled, f"close on nothing: {res}")
+            msgs = self.js.take()
+            gap = np.array([m.position[m.name.index("left_finger_joint")] + m.position[m.name.index("right_finger_joint")]
+                            for m in msgs])
+            t = np.array([m.header.stamp.to_sec() for m in msgs])
+            # the closing speed from a line through the samples in mid-stroke: a busy machine may
+            # drop a few joint states from the test's queue, which must not shift the figure
+            mid = (gap < 0.080) & (gap > 0.005)
+            self.assertGreaterEqual(int(mid.sum()), 10, f"too few joint states in mid-stroke: {int(mid.sum())}")
+            slope, _ = np.polyfit(t[mid], gap[mid], 1)
+            duration = 0.085 / -slope
+            self.assertAlmostEqual(duration, closing, delta=0.1 * closing,
+                                   msg=f"full close took {duration:.3f} s (from {int(mid.sum())} samples)")
+            self.assertLess(gap[-1], 0.0015, "the fingers end closed")
+        finally:
+            self.grip.send_goal_and_wait(GripperCommandGoal(command=_gc(0.085)), rospy.Duration(30))
 
     def test_08_a_bottle_between_the_fingers_is_held_lifted_and_released(self):
+        self.grip.send_goal_and_wait(GripperCommandGoal(command=_gc(0.085)), rospy.Duration(30))
+        self.assertGreater(self.grip.get_result().position, 0.083, "the gripper must be open before the grasp")
         self.assertTrue(self.belt(0.0).success)
         wait_sim(0.5)
         bid = self.spawn_at((0.0, 0.50, 0.7505), "grasp_probe")
