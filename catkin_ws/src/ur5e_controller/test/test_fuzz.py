@@ -55,6 +55,7 @@ from ur5e_station_msgs.msg import ControllerStatus, LipDetections, MovementActio
 from ur5e_station_msgs.srv import GetPoses, SetBeltSpeed
 
 from model_spawner.bottle import BottleSpec, bottle_urdf
+from ur5e_controller.action_client import SimpleActionClient
 from ur5e_motion.config import default_paths
 
 NAME = "/test_fuzz"
@@ -651,7 +652,7 @@ class TestFuzz(unittest.TestCase):
         for ns in sorted(self.actions):
             action_type, nodes = self.actions[ns]
             action_cls, goals = self.goals_for(ns, action_type)
-            client = actionlib.SimpleActionClient(ns, action_cls)
+            client = SimpleActionClient(ns, action_cls)
             if not client.wait_for_server(rospy.Duration(30)):
                 failures.append(f"action {ns}: no server")
                 continue
@@ -759,7 +760,7 @@ class TestFuzz(unittest.TestCase):
         # the movement server executes a valid goal: the place point, pick=false
         with open(default_paths()["motion"]) as f:
             place = yaml.safe_load(f)["place"]
-        client = actionlib.SimpleActionClient("movement", MovementAction)
+        client = SimpleActionClient("movement", MovementAction)
         client.wait_for_server(rospy.Duration(30))
         goal = MovementGoal(frame_id=place["frame_id"], x=place["xyz"][0], y=place["xyz"][1], z=place["xyz"][2],
                             pick=False, max_duration=20.0)

@@ -9,7 +9,6 @@ import time
 import unittest
 import xmlrpc.client
 
-import actionlib
 import numpy as np
 import rosgraph
 import rospy
@@ -24,6 +23,7 @@ from ur5e_station_msgs.msg import BottleState, BottleStateArray, MovementAction,
 from ur5e_station_msgs.srv import SpawnBottle, SpawnBottleRequest
 
 from model_spawner.bottle import BottleSpec, bottle_urdf
+from ur5e_controller.action_client import SimpleActionClient
 from ur5e_motion.config import default_paths
 
 
@@ -31,7 +31,7 @@ class TestMovement(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("test_movement")
-        cls.client = actionlib.SimpleActionClient("movement", MovementAction)
+        cls.client = SimpleActionClient("movement", MovementAction)
         assert cls.client.wait_for_server(rospy.Duration(120)), "no movement action server"
         cls.truth = None
         rospy.Subscriber("sim/ground_truth", BottleStateArray, lambda m: setattr(cls, "truth", m), queue_size=1)

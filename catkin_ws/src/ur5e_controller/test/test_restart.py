@@ -6,7 +6,6 @@ import time
 import unittest
 import xmlrpc.client
 
-import actionlib
 import rosgraph
 import rospy
 import rostest
@@ -17,6 +16,7 @@ from ur5e_station_msgs.srv import SpawnBottle, SpawnBottleRequest
 
 from model_spawner.bottle import BottleSpec, bottle_urdf
 from ur5e_controller import picklog
+from ur5e_controller.action_client import SimpleActionClient
 
 
 def node_pid(name):
@@ -32,7 +32,7 @@ class TestRestart(unittest.TestCase):
         cls.truth, cls.status = None, None
         rospy.Subscriber("sim/ground_truth", BottleStateArray, lambda m: setattr(cls, "truth", m), queue_size=1)
         rospy.Subscriber("controller/status", ControllerStatus, lambda m: setattr(cls, "status", m), queue_size=5)
-        cls.move = actionlib.SimpleActionClient("movement", MovementAction)
+        cls.move = SimpleActionClient("movement", MovementAction)
         assert cls.move.wait_for_server(rospy.Duration(300)), "no movement server"
         w0 = time.time()
         while cls.status is None and time.time() - w0 < 300:

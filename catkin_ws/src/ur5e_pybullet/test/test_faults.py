@@ -7,7 +7,6 @@ import threading
 import time
 import unittest
 
-import actionlib
 import numpy as np
 import rospy
 import rostest
@@ -20,6 +19,10 @@ from ur5e_station_msgs.msg import BottleState, BottleStateArray
 from ur5e_station_msgs.srv import DeleteBottle, InjectFault, SpawnBottle, SpawnBottleRequest
 
 from model_spawner.bottle import BottleSpec, bottle_urdf
+
+# test-time only: the simulator package does not depend on the controller; this client keeps
+# an answer that comes before send_goal returns (actionlib's drops it, see action_client.py)
+from ur5e_controller.action_client import SimpleActionClient
 
 SCHEDULED_DROPOUT = (20.0, 0.6)   # test/faults_schedule.yaml
 
@@ -85,7 +88,7 @@ class TestFaults(unittest.TestCase):
         cls.inject_srv = rospy.ServiceProxy("sim/inject_fault", InjectFault)
         cls.spawn = rospy.ServiceProxy("sim/spawn_bottle", SpawnBottle)
         cls.delete = rospy.ServiceProxy("sim/delete_bottle", DeleteBottle)
-        cls.grip = actionlib.SimpleActionClient("gripper_controller/gripper_cmd", GripperCommandAction)
+        cls.grip = SimpleActionClient("gripper_controller/gripper_cmd", GripperCommandAction)
         assert cls.grip.wait_for_server(rospy.Duration(60)), "no GripperCommand server"
         cls.base_latency = float(rospy.get_param("/ur5e_sim/camera/latency"))
         cls.rate = float(rospy.get_param("/ur5e_sim/camera/rate"))

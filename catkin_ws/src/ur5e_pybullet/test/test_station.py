@@ -6,7 +6,6 @@ import threading
 import time
 import unittest
 
-import actionlib
 import numpy as np
 import rospkg
 import rospy
@@ -29,6 +28,10 @@ from ur5e_station_msgs.msg import BottleState, BottleStateArray
 from ur5e_station_msgs.srv import SetBeltSpeed, SpawnBottle, SpawnBottleRequest
 
 from model_spawner.bottle import BottleSpec, bottle_urdf
+
+# test-time only: the simulator package does not depend on the controller; this client keeps
+# an answer that comes before send_goal returns (actionlib's drops it, see action_client.py)
+from ur5e_controller.action_client import SimpleActionClient
 from ur5e_motion.kinematics import JOINT_NAMES, UR5eKinematics
 
 ARM_NS = "scaled_pos_joint_traj_controller/follow_joint_trajectory"
@@ -83,8 +86,8 @@ class TestStation(unittest.TestCase):
         rospy.wait_for_message("clock", Clock, timeout=120)
         cls.js = Recorder("joint_states", JointState, queue_size=2000)
         cls.gt = Recorder("sim/ground_truth", BottleStateArray)
-        cls.arm = actionlib.SimpleActionClient(ARM_NS, FollowJointTrajectoryAction)
-        cls.grip = actionlib.SimpleActionClient(GRIP_NS, GripperCommandAction)
+        cls.arm = SimpleActionClient(ARM_NS, FollowJointTrajectoryAction)
+        cls.grip = SimpleActionClient(GRIP_NS, GripperCommandAction)
         assert cls.arm.wait_for_server(rospy.Duration(60)), "no FollowJointTrajectory server"
         assert cls.grip.wait_for_server(rospy.Duration(60)), "no GripperCommand server"
         rospy.wait_for_service("sim/spawn_bottle", 60)

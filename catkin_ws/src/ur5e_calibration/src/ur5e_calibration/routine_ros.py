@@ -17,7 +17,6 @@ import threading
 import time
 from typing import List
 
-import actionlib
 import cv2
 import numpy as np
 import rospkg
@@ -29,6 +28,7 @@ from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryG
 from cv_bridge import CvBridge
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
+from ur5e_controller.action_client import SimpleActionClient
 from ur5e_controller.conversions import joint_positions, trajectory_msg, transform_matrix
 from ur5e_motion.collision import CollisionChecker
 from ur5e_motion.config import CollisionConfig, MotionConfig, PlanningLimits, default_paths
@@ -90,7 +90,7 @@ class CalibrationRoutine:
         self._images: List[Image] = []
         rospy.Subscriber("joint_states", JointState, self._on_js, queue_size=5)
         rospy.Subscriber(g("image_topic", "ur5e/camera/image_raw"), Image, self._on_image, queue_size=3, buff_size=2 ** 24)
-        self.arm = actionlib.SimpleActionClient(g("arm_action", "scaled_pos_joint_traj_controller/follow_joint_trajectory"),
+        self.arm = SimpleActionClient(g("arm_action", "scaled_pos_joint_traj_controller/follow_joint_trajectory"),
                                                 FollowJointTrajectoryAction)
         if not self.arm.wait_for_server(rospy.Duration(60)):
             raise CalibrationError("no arm action server")

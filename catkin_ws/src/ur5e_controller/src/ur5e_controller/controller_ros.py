@@ -57,6 +57,7 @@ from ur5e_motion.kinematics import JOINT_NAMES, UR5eKinematics
 from ur5e_motion.planner import MotionPlanner
 
 from . import conversions as cv
+from .action_client import SimpleActionClient
 from .controller import NoGoal, Perception, PickPlanner, at_pose, auto_goal
 from .picklog import PickLog
 from .tracking import CameraModel
@@ -90,7 +91,7 @@ class ControllerNode:
                                                                    rospy.Time(0), rospy.Duration(30)))
         self.T_home_cam = kin_tool0.fk(self.mcfg.home_joints) @ T_tool0_cam
         wait_ms = rospy.Duration(60)
-        self.move = actionlib.SimpleActionClient(g("movement_action", "movement"), MovementAction)
+        self.move = SimpleActionClient(g("movement_action", "movement"), MovementAction)
         if not self.move.wait_for_server(wait_ms):
             raise RuntimeError("no movement action server")
         home_srv = g("go_home_service", "movement/go_home")

@@ -63,6 +63,7 @@ from ur5e_motion.planner import MotionPlanner
 from ur5e_motion.trajectory import PlanningError
 
 from . import conversions as cv
+from .action_client import SimpleActionClient
 from .closing_time import ClosingTimeLearner, stroke_speed
 
 
@@ -122,9 +123,9 @@ class MovementServer:
         self._js: Optional[JointState] = None
         self._js_log = None  # list while measuring the gripper
         rospy.Subscriber("joint_states", JointState, self._on_js, queue_size=50)
-        self.arm = actionlib.SimpleActionClient(g("arm_action", "scaled_pos_joint_traj_controller/follow_joint_trajectory"),
+        self.arm = SimpleActionClient(g("arm_action", "scaled_pos_joint_traj_controller/follow_joint_trajectory"),
                                                 FollowJointTrajectoryAction)
-        self.grip = actionlib.SimpleActionClient(g("gripper_action", "gripper_controller/gripper_cmd"), GripperCommandAction)
+        self.grip = SimpleActionClient(g("gripper_action", "gripper_controller/gripper_cmd"), GripperCommandAction)
         for name, client in (("arm", self.arm), ("gripper", self.grip)):
             if not client.wait_for_server(rospy.Duration(60.0)):
                 raise MotionError(f"no {name} action server")
