@@ -140,6 +140,36 @@ def test_a_bottle_between_the_fingers_is_held_lifted_and_released(station_urdf):
         sim.close()
 
 
+def test_deleting_a_held_bottle_frees_the_gripper_and_leaves_the_arm_where_it_is(station_urdf):
+    """A held bottle's body is parked for reuse (far below the floor), not destroyed: the grasp
+    must let go of it first, or the parked body drags the arm away."""
+    sim = make_sim(station_urdf, belt_speed=0.0)
+    try:
+        b = sim.spawn_bottle(URDF_BOTTLE, sim.belt_path.point(0.0, 0.0))
+        run(sim, 0.3)
+        arm = Arm(sim)
+        lip = np.array(b.last_lip)
+        arm.move(lip + [0, 0, 0.10], 2.0)
+        arm.move(lip + [0, 0, -0.012], 1.0)
+        sim.gripper.command(0.0, 100.0)
+        run(sim, 1.0)
+        assert sim.gripper.attached == b.body
+        arm.move(lip + [0, 0, 0.15], 1.0)
+        q_held = sim.arm.state()[0].copy()
+        sim.remove_bottle(b.id)
+        assert sim.gripper.attached is None, "the gripper still holds a deleted bottle"
+        run(sim, 1.0)
+        q = sim.arm.state()[0]
+        assert np.max(np.abs(q - q_held)) < 0.01, f"the arm moved after the delete: {q - q_held}"
+        st = sim.gripper.status()
+        assert not st.stalled, "the fingers should not hold on to nothing"
+        sim.gripper.command(0.0)
+        run(sim, 1.2)
+        assert sim.gripper.status().gap < 0.002, "the fingers close freely where the bottle was"
+    finally:
+        sim.close()
+
+
 def test_closing_on_nothing_holds_nothing(station_urdf):
     sim = make_sim(station_urdf, belt_speed=0.0)
     try:

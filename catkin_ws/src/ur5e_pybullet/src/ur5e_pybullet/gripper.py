@@ -110,6 +110,15 @@ class GripperSim:
             self._set_finger_collisions(self.attached, True)
         self.attached = None
 
+    def forget(self, body: int) -> None:
+        """`body` is leaving the world (deleted): let go of it, and fingers it stopped go on
+        towards their target, as they would if it vanished from between them."""
+        if self.attached != body:
+            return
+        self.release()
+        if self.stalled:
+            self.command(self.target, self.force)
+
     # ---------------------------------------------------------------- stepping
     def _hold(self, ql, qr):
         self.pb.setJointMotorControlArray(
