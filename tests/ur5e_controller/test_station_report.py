@@ -104,6 +104,11 @@ def test_the_audit_accounts_for_every_spawned_bottle_and_finds_drops_outside_the
     a = sr.build(rec)["report"]["audit"]
     assert a["spawned_before_recording"] == 1 and a["on_belt_or_held_at_end"] == 2
     assert a["spawned"] == a["in_bin"] + a["missed"] + a["on_belt_or_held_at_end"] + a["unaccounted"]
+    # a bottle spawned after the last ground-truth sample (the run ended first): on the belt, not lost
+    rec.events.append(sr.BottleEvent(rec.truth[-1].stamp + 0.02, 6, "spawned", sr.ON_BELT))
+    a = sr.build(rec)["report"]["audit"]
+    assert a["unaccounted_ids"] == [5] and a["on_belt_or_held_at_end"] == 3
+    assert a["spawned"] == a["in_bin"] + a["missed"] + a["on_belt_or_held_at_end"] + a["unaccounted"]
 
 
 def test_truth_is_interpolated_between_samples():

@@ -171,10 +171,11 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
     """The report (a JSON-able dict; see the module docstring)."""
     duration = max(rec.t_end - rec.t_start, 1e-9)
     in_bin_at: Dict[int, float] = {}
-    spawned, last_state, grasped = [], {}, set()
+    spawned, last_state, grasped, spawn_time = [], {}, set(), {}
     for e in rec.events:
         if e.event == "spawned":
             spawned.append(e.id)
+            spawn_time[e.id] = e.stamp
         if e.event == "state":
             last_state[e.id] = e.new_state
             if e.new_state == GRASPED:
@@ -237,6 +238,11 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
             audit["in_bin"] += 1
             continue
         if b not in last_state and b not in end_state and b not in seen_in_truth:
+            if rec.truth and spawn_time.get(b, -math.inf) >= rec.truth[-1].stamp:
+                # spawned after the last ground-truth sample the recording got: on the belt
+                on_belt_at_end += 1
+                audit["on_belt_or_held_at_end"] += 1
+                continue
             # never seen by the simulator's ground truth, no state: where did it go?
             audit["unaccounted"] += 1
             audit["unaccounted_ids"].append(int(b))
