@@ -1,7 +1,8 @@
 """Training LipNet on a YOLO-layout data set (ROS-free). CLI: scripts/train_detector.
 
-Images are loaded once into memory at the network's input size. Augmentation: flips, brightness,
-contrast and per-channel gain, Gaussian noise. AdamW with a cosine learning rate; a checkpoint
+Images are loaded once into memory at the network's input size. Augmentation: flips, a small
+zoom/rotation/shift, channel swaps, hue turns and desaturation, brightness, gamma, contrast and
+per-channel gain, Gaussian noise. AdamW with a cosine learning rate; a checkpoint
 after every epoch (last.pt) and the best by validation AP50 then centre error (best.pt);
 validation metrics printed each epoch. Deterministic for a given seed on one thread.
 """
@@ -83,6 +84,33 @@ def _to_input(boxes: np.ndarray, centres: np.ndarray):
     return boxes / DOWNSCALE, (centres - 0.5) / DOWNSCALE  # edge coords scale; pixel centres shift
 
 
+def _affine(rng, h, w):
+    """A small random zoom, rotation and shift about the image centre (2x3): the camera a little
+    nearer, farther, turned or tilted than in the renders."""
+    scale = rng.uniform(0.85, 1.2)
+    angle = rng.uniform(-12.0, 12.0)
+    M = cv2.getRotationMatrix2D((w / 2.0, h / 2.0), angle, scale)
+    M[:, 2] += rng.uniform(-0.06, 0.06, 2) * (w, h)
+    return M
+
+
+def _warp_points(M, pts):
+    return pts @ M[:, :2].T + M[:, 2]
+
+
+def _warp_boxes(M, b):
+    """Axis-aligned boxes around the warped corners of boxes (N, 4: x0 y0 x1 y1, edge coords)."""
+    if not len(b):
+        return b
+    corners = np.stack([b[:, [0, 1]], b[:, [2, 1]], b[:, [0, 3]], b[:, [2, 3]]], 1)  # N, 4, 2
+    wc = _warp_points(M, corners.reshape(-1, 2)).reshape(-1, 4, 2)
+    # a rotated square's bounding box grows; a lip stays round: shrink back towards the centre
+    c, half = wc.mean(1), (wc.max(1) - wc.min(1)) / 2
+    a = math.radians(abs(math.degrees(math.atan2(M[1, 0], M[0, 0]))))
+    half = half / (abs(math.cos(a)) + abs(math.sin(a)))
+    return np.concatenate([c - half, c + half], 1)
+
+
 def _augment(rng, img, boxes, centres, ign):
     h, w = img.shape[:2]
     img = img.astype(np.float32)
@@ -97,10 +125,38 @@ def _augment(rng, img, boxes, centres, ign):
         boxes[:, [1, 3]] = h - boxes[:, [3, 1]]
         ign[:, [1, 3]] = h - ign[:, [3, 1]]
         centres[:, 1] = h - 1 - centres[:, 1]
-    gain = rng.uniform(0.75, 1.25) * rng.uniform(0.9, 1.1, 3)
+    if rng.uniform() < 0.5:
+        # geometry: centres are pixel coordinates (pixel i at i), boxes edge coordinates
+        M = _affine(rng, h, w)
+        img = cv2.warpAffine(np.ascontiguousarray(img), M, (w, h), flags=cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_REFLECT_101)
+        # cv2 maps pixel coordinates (pixel i at i): centres as they are; edges e = pixel + 0.5
+        Me = M.copy()
+        Me[:, 2] += [0.5, 0.5] - M[:, :2] @ [0.5, 0.5]
+        centres = _warp_points(M, centres) if len(centres) else centres
+        boxes, ign = _warp_boxes(Me, boxes), _warp_boxes(Me, ign)
+        inside = ((centres[:, 0] >= 0) & (centres[:, 0] <= w - 1) & (centres[:, 1] >= 0) & (centres[:, 1] <= h - 1)
+                  if len(centres) else np.zeros(0, bool))
+        # a lip pushed over the border: not a target, and not a false positive either
+        ign = np.concatenate([ign, boxes[~inside]]) if len(boxes) else ign
+        boxes, centres = boxes[inside], centres[inside]
+    # colour: bottles of hues never rendered (channels swapped, hue turned, washed out)
+    if rng.uniform() < 0.5:
+        img = img[..., rng.permutation(3)]
+    if rng.uniform() < 0.3:
+        hsv = cv2.cvtColor(np.clip(img, 0, 255).astype(np.uint8), cv2.COLOR_RGB2HSV)
+        hsv[..., 0] = (hsv[..., 0].astype(np.int32) + int(rng.integers(0, 180))) % 180
+        img = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB).astype(np.float32)
+    if rng.uniform() < 0.2:
+        grey = img.mean(2, keepdims=True)
+        img = grey + (img - grey) * rng.uniform(0.0, 0.6)
+    # light: darker and brighter scenes, gamma, contrast, per-channel gain, noise
+    gain = rng.uniform(0.55, 1.25) * rng.uniform(0.9, 1.1, 3)
     mean = img.mean()
-    img = (img - mean) * rng.uniform(0.75, 1.25) + mean
+    img = (img - mean) * rng.uniform(0.7, 1.25) + mean
     img = img * gain + rng.uniform(-15, 15)
+    if rng.uniform() < 0.3:
+        img = 255.0 * (np.clip(img, 0, 255) / 255.0) ** rng.uniform(0.7, 1.5)
     if rng.uniform() < 0.3:
         img = img + rng.normal(0, rng.uniform(1, 6), img.shape)
     return np.clip(img, 0, 255) / 255.0, boxes, centres, ign
