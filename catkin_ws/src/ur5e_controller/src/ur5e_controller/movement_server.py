@@ -270,6 +270,16 @@ class MovementServer:
         faster than at start-up (a worn or slowed gripper), the closing time the closes are timed
         with follows it, and so does ~gripper_closing_time, which the controller reads before each
         pick. `lo`, `hi`: the gap window where the fingers move freely in this stroke."""
+        # the stroke's result can come in before the joint states of its last steps (another
+        # topic; on a busy machine tens of ms later): wait for the joint states to catch up with
+        # the clock, or a release's samples stop short of the window's top and say nothing
+        t_done, w0 = rospy.get_time(), time.time()
+        while time.time() - w0 < 1.0 and not rospy.is_shutdown():
+            with self._js_lock:
+                m = self._js_log[-1] if self._js_log else None
+            if m is None or m.header.stamp.to_sec() >= t_done:
+                break
+            time.sleep(self.poll)
         with self._js_lock:
             log, self._js_log = self._js_log, None
         if self._learner is None:
