@@ -17,14 +17,6 @@ class _FastHandle:
     def get_goal_status(self):
         return GoalStatus.REJECTED
 
-    def __eq__(self, other):
-        return self is other
-
-    def __ne__(self, other):
-        return self is not other
-
-    __hash__ = object.__hash__
-
 
 class _FastServer:
     """An ActionClient whose server answers (rejects) before send_goal has returned."""

@@ -115,17 +115,23 @@ def test_full_close_takes_the_closing_time(station_urdf, closing_time):
         sim.close()
 
 
+def grasp_a_standing_bottle(sim):
+    """A bottle standing on the stopped belt, the fingers closed on its lip: (bottle, arm, lip)."""
+    b = sim.spawn_bottle(URDF_BOTTLE, sim.belt_path.point(0.0, 0.0))
+    run(sim, 0.3)
+    arm = Arm(sim)
+    lip = np.array(b.last_lip)
+    arm.move(lip + [0, 0, 0.10], 2.0)
+    arm.move(lip + [0, 0, -0.012], 1.0)
+    sim.gripper.command(0.0, 100.0)
+    run(sim, 1.0)
+    return b, arm, lip
+
+
 def test_a_bottle_between_the_fingers_is_held_lifted_and_released(station_urdf):
     sim = make_sim(station_urdf, belt_speed=0.0)
     try:
-        b = sim.spawn_bottle(URDF_BOTTLE, sim.belt_path.point(0.0, 0.0))
-        run(sim, 0.3)
-        arm = Arm(sim)
-        lip = np.array(b.last_lip)
-        arm.move(lip + [0, 0, 0.10], 2.0)
-        arm.move(lip + [0, 0, -0.012], 1.0)
-        sim.gripper.command(0.0, 100.0)
-        run(sim, 1.0)
+        b, arm, lip = grasp_a_standing_bottle(sim)
         assert sim.gripper.attached == b.body and b.state == B.GRASPED
         st = sim.gripper.status()
         assert st.stalled and 0.018 < st.gap < 0.024, f"fingers should stop on the 20 mm lip, gap {st.gap}"
@@ -145,14 +151,7 @@ def test_deleting_a_held_bottle_frees_the_gripper_and_leaves_the_arm_where_it_is
     must let go of it first, or the parked body drags the arm away."""
     sim = make_sim(station_urdf, belt_speed=0.0)
     try:
-        b = sim.spawn_bottle(URDF_BOTTLE, sim.belt_path.point(0.0, 0.0))
-        run(sim, 0.3)
-        arm = Arm(sim)
-        lip = np.array(b.last_lip)
-        arm.move(lip + [0, 0, 0.10], 2.0)
-        arm.move(lip + [0, 0, -0.012], 1.0)
-        sim.gripper.command(0.0, 100.0)
-        run(sim, 1.0)
+        b, arm, lip = grasp_a_standing_bottle(sim)
         assert sim.gripper.attached == b.body
         arm.move(lip + [0, 0, 0.15], 1.0)
         q_held = sim.arm.state()[0].copy()

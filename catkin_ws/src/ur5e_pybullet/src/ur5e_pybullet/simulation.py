@@ -194,11 +194,9 @@ class Simulation:
         return b
 
     def remove_bottle(self, bid):
-        live = self.bottles.bottles.get(bid)
-        if live is not None and not live.removed:
-            # its body is parked for reuse, not destroyed: a grasp on it would drag the arm along
-            self.gripper.forget(live.body)
         b = self.bottles.remove(bid, self.t)
+        # its body is parked for reuse, not destroyed: a grasp on it would drag the arm along
+        self.gripper.forget(b.body)
         if self.renderer is not None:
             self.renderer.remove_body(bid)
         return b

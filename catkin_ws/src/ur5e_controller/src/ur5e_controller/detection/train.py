@@ -106,7 +106,7 @@ def _warp_boxes(M, b):
     wc = _warp_points(M, corners.reshape(-1, 2)).reshape(-1, 4, 2)
     # a rotated square's bounding box grows; a lip stays round: shrink back towards the centre
     c, half = wc.mean(1), (wc.max(1) - wc.min(1)) / 2
-    a = math.radians(abs(math.degrees(math.atan2(M[1, 0], M[0, 0]))))
+    a = math.atan2(M[1, 0], M[0, 0])
     half = half / (abs(math.cos(a)) + abs(math.sin(a)))
     return np.concatenate([c - half, c + half], 1)
 
