@@ -277,3 +277,47 @@ def test_perception_says_which_confirmed_tracks_passed():
         assert not {tr.id for tr in per.gone} & {tr.id for tr in per.confirmed()}
     assert len(gone) == len(set(gone)), "a track passed twice"
     assert len(gone) >= 5 and set(gone) <= seen_ids
+
+
+def test_back_from_a_pick_only_bottles_seen_again_are_chosen(planner):
+    """After the arm's absence (a pick) a track the camera has not seen again, or seen only once
+    or twice, is not chosen: the pick may have pushed that bottle (its new detections start a new
+    track while the old one coasts on where it was). Here one bottle is hidden after the gap: its
+    track is never chosen; the others are once they have three detections since the camera came
+    back; min_fresh_hits=0 turns the check off and the coasting track is a candidate."""
+    scene = Scene(speed=SPEED, spacing=0.08, lateral=0.01, y0=-0.5, z=LIP_Z, s_start=-1.0, s_end=1.0, seed=2)
+    cam = camera()
+    T = look_down_pose(0.15, -0.5, LIP_Z + 0.30)
+    picker = PickPlanner(planner, CLOSING)
+    q = MCFG.home_joints
+    frames = pixel_frames(scene, cam, T, FPS, 7.0, noise_px=0.3, seed=4)
+    before = [f for f in frames if f[0] < 3.0]
+    after = [f for f in frames if f[0] >= 5.0][:15]     # 2 s away picking
+
+    def run(hidden=None, **kw):
+        per = Perception(cam, tcfg.load(), "base")
+        for t, px, _lab, _n in before:
+            per.update(t, px, T)
+        out = []
+        for t, px, lab, _n in after:
+            per.update(t, px[lab != hidden], T)
+            out.append({getattr(choose_auto(per, picker, t, q, np.random.default_rng(s), set(), **kw), "id", None)
+                        for s in range(60)} - {None})
+        return per, out
+
+    # which bottle to hide: a candidate on the first frames back when the check is off
+    per, off = run(min_fresh_hits=0)
+    assert off[0], "with the check off the tracks from before the pick are candidates at once"
+    hidden_track = min(off[0])
+    tr = per.track(hidden_track)
+    ids, pts = scene.positions(tr.last_seen)
+    hidden = int(ids[int(np.argmin(np.linalg.norm(pts - tr.position, axis=1)))])
+
+    per, on = run(hidden)
+    assert on[0] == set() and on[1] == set(), f"chosen on too few fresh detections: {on[:2]}"
+    assert set().union(*on[2:]), "nothing chosen though the bottles are seen again"
+    assert all(hidden_track not in c for c in on), "the track not seen since the pick was chosen"
+    assert per.track(hidden_track) is not None and per.fresh_hits(per.track(hidden_track)) == 0, \
+        "the hidden bottle's track is still there, coasting"
+    per, off = run(hidden, min_fresh_hits=0)
+    assert any(hidden_track in c for c in off), "with the check off the coasting track is a candidate"

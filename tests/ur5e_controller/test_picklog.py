@@ -17,13 +17,17 @@ def test_rows_round_trip_with_types(tmp_path):
     log = PL.PickLog(str(p))
     log.write("start", 1.0, reason="controller started")
     log.write("attempt", 2.5, attempt=1, track_id=7, strategy="wait", pred_x=0.1, pred_y=-0.2, pred_z=0.9,
-              predicted_time=4.25, horizon=1.75, close_gripper_time=4.5, frame="base")
+              predicted_time=4.25, horizon=1.75, close_gripper_time=4.5, frame="base", track_age=0.0667,
+              fresh_hits=5)
     log.write("result", 6.0, attempt=1, track_id=7, success=False, cause="grasp", reason='closed on "nothing", 0 mm')
     log.write("passed", 7.0, track_id=8, reason="not chosen")
     rows = PL.read(str(p))
     assert [r["kind"] for r in rows] == ["start", "attempt", "result", "passed"]
     a, r = rows[1], rows[2]
     assert a["attempt"] == 1 and a["track_id"] == 7 and a["pred_y"] == -0.2 and a["predicted_time"] == 4.25
+    assert a["track_age"] == 0.0667 and a["fresh_hits"] == 5
+    q = PL.pair_attempts(rows)[0]
+    assert q["sent"] == 2.5 and q["track_age"] == 0.0667 and q["fresh_hits"] == 5
     assert r["success"] is False and r["reason"] == 'closed on "nothing", 0 mm' and math.isnan(r["pred_x"])
     with pytest.raises(ValueError, match="kind"):
         log.write("teleport", 1.0)
@@ -94,3 +98,17 @@ def test_not_a_pick_log_is_an_error(tmp_path):
     p.write_text("a,b,c\n1,2,3\n")
     with pytest.raises(ValueError, match="not a pick log"):
         PL.read(str(p))
+
+
+def test_a_log_from_before_the_last_columns_reads(tmp_path):
+    """A log written before track_age and fresh_hits were added (its header a prefix of the
+    columns) still reads; the missing cells are NaN."""
+    p = tmp_path / "old.csv"
+    old = PL.COLUMNS[:15]
+    p.write_text(",".join(old) + "\n" + "2.5,attempt,1,7,0,,,wait,0.1,-0.2,0.9,4.25,1.75,4.5,base\n"
+                 + "2.6,attempt,2,8,0,,,wait,0.1\n")   # a cut row: skipped
+    rows = PL.read(str(p))
+    assert len(rows) == 1 and rows[0]["track_id"] == 7 and rows[0]["frame"] == "base"
+    assert "track_age" not in rows[0]
+    q = PL.pair_attempts(rows)[0]   # unfinished: no result logged
+    assert q["cause"] == "other" and math.isnan(q["track_age"]) and math.isnan(q["fresh_hits"])

@@ -87,12 +87,15 @@ class Perception:
         self.belt = None
         self.frames = 0
         self.last_stamp = -math.inf   # the newest frame's stamp (s)
+        self.back_stamp = -math.inf   # the first frame's after the last gap (the arm back from a pick)
         self.skipped_off_pose = 0
         self.gone: List[Track] = []     # confirmed tracks the last update dropped (they passed)
         self._confirmed = {}
 
     def update(self, stamp: float, pixels: np.ndarray, T_base_cam: np.ndarray) -> List[Track]:
         before = None
+        if stamp - self.last_stamp > self.gap:
+            self.back_stamp = float(stamp)
         if stamp - self.last_stamp > self.gap and self._held is not None:
             # back after a gap (a pick, a dropout): where the confirmed tracks were last seen
             self._tracks_agree = False
@@ -163,6 +166,11 @@ class Perception:
         """Is the belt's motion known well enough to pick (a settled estimate, fresh or held)?"""
         b = self.belt
         return b is not None and b.valid and b.span >= self.settled_span and self._checked
+
+    def fresh_hits(self, track: Track) -> int:
+        """Detections of `track` since the camera came back (the first frame after the last gap):
+        what the camera has seen of it since the arm's last pick, which may have pushed it."""
+        return track.hits_since(self.back_stamp)
 
     def confirmed(self) -> List[Track]:
         return [t for t in self.tracks if t.id >= 0 and t.status in CONFIRMED_STATES]
@@ -316,9 +324,14 @@ class PickPlanner:
 
 def choose_auto(perception: Perception, picker: PickPlanner, now: float, q_now, rng: np.random.Generator,
                 done: set, lookahead: Optional[float] = None, min_hits: int = 6,
-                slack: float = 0.5) -> Optional[Track]:
+                slack: float = 0.5, min_fresh_hits: int = 3, max_age: float = 0.15) -> Optional[Track]:
     """A random confirmed, not yet attempted track whose lip will be reachable `lookahead` s from
-    now (default: the picker's last horizon, the time a pick takes to get there)."""
+    now (default: the picker's last horizon, the time a pick takes to get there), detected at
+    least `min_fresh_hits` times since the camera came back from the last pick and in a frame of
+    the last `max_age` s before the newest one. A track only carried on from before the pick (not
+    seen since, or seen once or twice) is not chosen: the pick's fingers may have pushed that
+    bottle, and a pushed bottle's new detections are a new track while the old one coasts on
+    where it was (0 disables the check)."""
     if not perception.ready or not perception.fresh(now):  # the belt's motion not settled yet (start-up), or
         return None                                         # no frame since the arm came back
     if lookahead is None:
@@ -326,6 +339,9 @@ def choose_auto(perception: Perception, picker: PickPlanner, now: float, q_now, 
     cands = []
     for t in perception.confirmed():
         if t.id in done or t.hits < min_hits:
+            continue
+        if min_fresh_hits > 0 and (perception.fresh_hits(t) < min_fresh_hits
+                                   or perception.last_stamp - t.last_seen > max_age):
             continue
         # reachable where the pick will be, and still a little later (the goal's own horizon may
         # come out longer than the last one)

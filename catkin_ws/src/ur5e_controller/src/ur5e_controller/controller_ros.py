@@ -109,6 +109,8 @@ class ControllerNode:
                                   strategy=self.strategy, follow_cfg=FollowConfig.from_yaml(paths["motion"]))
         self.place = (self.mcfg.place_frame, self.mcfg.place_xyz)
         self.finger_joints = list(g("finger_joints", ["left_finger_joint", "right_finger_joint"]))
+        # auto mode picks a bottle only once the camera has seen it again since the last pick
+        self.min_fresh_hits = int(g("min_fresh_hits", 3))
         self.max_detections = int(g("max_detections", 200))  # lips in one frame; more is not a camera frame
         self.bridge = CvBridge()
         self._lock = threading.RLock()  # re-entrant: helpers such as joints() lock too
@@ -349,7 +351,7 @@ class ControllerNode:
                 reasons = []
                 with self._lock:
                     chosen = auto_goal(self.perception, self.picker, now, q, self.rng, self._done, reasons=reasons,
-                                       refused=self._refused)
+                                       refused=self._refused, min_fresh_hits=self.min_fresh_hits)
                 tid = chosen[0].id if chosen is not None else None
                 if chosen is None and reasons:  # bottles in view, none pickable: say why
                     rospy.logwarn_throttle(10, "controller: no tracked bottle can be picked now: %s", reasons[-1])
@@ -397,7 +399,7 @@ class ControllerNode:
         if not res.success:
             rospy.logwarn("controller: go home failed: %s (trying again in 2 s)", res.message)
 
-    def _event(self, kind, goal, success=False, cause="", reason=""):
+    def _event(self, kind, goal, success=False, cause="", reason="", **extra):
         e = PickEvent(attempt=self.attempts, track_id=self.target, event=kind, success=success, cause=cause, reason=reason)
         e.header.stamp = rospy.Time.now()
         e.header.frame_id = self.frame
@@ -406,7 +408,7 @@ class ControllerNode:
             e.predicted_time, e.horizon, e.close_gripper_time = goal.arrival, goal.horizon, goal.close_gripper_time
         self.pub_events.publish(e)
         row = dict(attempt=self.attempts, track_id=self.target, success=success, cause=cause, reason=reason,
-                   frame=self.frame)
+                   frame=self.frame, **extra)
         if goal is not None:
             row.update(strategy=goal.strategy, pred_x=float(goal.lip[0]), pred_y=float(goal.lip[1]),
                        pred_z=float(goal.lip[2]), predicted_time=float(goal.arrival), horizon=float(goal.horizon),
@@ -438,7 +440,11 @@ class ControllerNode:
         if goal.strategy == "follow":
             mg.vx, mg.vy, mg.vz = map(float, goal.velocity)
             mg.point_time = goal.arrival
-        self._event("attempt", goal)
+        with self._lock:  # what the camera had seen of the target when the goal was made
+            track = self.perception.track(tid)
+            seen = {} if track is None else dict(track_age=float(self.perception.last_stamp - track.last_seen),
+                                                 fresh_hits=self.perception.fresh_hits(track))
+        self._event("attempt", goal, **seen)
         self._publish_status()
         res = self._send(mg)
         if res is None or not res.success:

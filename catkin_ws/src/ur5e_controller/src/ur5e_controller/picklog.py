@@ -10,7 +10,10 @@ written with one write() of the whole line; attempts, results and starts are als
 
 Rows (column `kind`):
     attempt  a pick goal was sent: the target track, the predicted lip (tracking frame) and the
-             sim time it is predicted there, the horizon, the close time, the strategy
+             sim time it is predicted there, the horizon, the close time, the strategy, and what
+             the camera had of the target then: track_age (s from its last detection to the
+             newest frame), fresh_hits (its detections since the camera came back from the
+             last pick)
     result   how the attempt ended: success (as the controller saw it), cause, reason; also a
              refusal before any goal was sent (attempt columns then empty)
     passed   a confirmed track that left the tracker without being picked, and why
@@ -27,7 +30,8 @@ import threading
 from typing import Dict, Iterable, List, Optional
 
 COLUMNS = ("stamp", "kind", "attempt", "track_id", "success", "cause", "reason", "strategy",
-           "pred_x", "pred_y", "pred_z", "predicted_time", "horizon", "close_gripper_time", "frame")
+           "pred_x", "pred_y", "pred_z", "predicted_time", "horizon", "close_gripper_time", "frame",
+           "track_age", "fresh_hits")
 KINDS = ("start", "attempt", "result", "passed", "note")
 
 
@@ -120,13 +124,15 @@ def read(path: str) -> List[Dict]:
         header = next(r, None)
         if header is None:
             return rows
-        if tuple(header) != COLUMNS:
+        # a log written before the last columns were added has a prefix of them
+        cols = tuple(header)
+        if len(cols) < 15 or cols != COLUMNS[:len(cols)]:
             raise ValueError(f"{path}: not a pick log (header {header})")
         for values in r:
-            if len(values) != len(COLUMNS):
+            if len(values) != len(cols):
                 continue
             try:
-                row = _parse(dict(zip(COLUMNS, values)))
+                row = _parse(dict(zip(cols, values)))
             except ValueError:
                 continue
             if row["kind"] in KINDS:
@@ -139,7 +145,8 @@ def _unfinished(a: Dict) -> Dict:
             "success": False, "cause": "other", "reason": "no result logged (the controller stopped during the pick)",
             "strategy": a["strategy"], "predicted": (a["pred_x"], a["pred_y"], a["pred_z"]),
             "predicted_time": a["predicted_time"], "horizon": a["horizon"],
-            "close_gripper_time": a["close_gripper_time"], "frame": a["frame"]}
+            "close_gripper_time": a["close_gripper_time"], "frame": a["frame"],
+            "track_age": a.get("track_age", math.nan), "fresh_hits": a.get("fresh_hits", math.nan)}
 
 
 def pair_attempts(rows: List[Dict], running: bool = False) -> List[Dict]:
@@ -163,7 +170,8 @@ def pair_attempts(rows: List[Dict], running: bool = False) -> List[Dict]:
                         "strategy": src["strategy"],
                         "predicted": (src["pred_x"], src["pred_y"], src["pred_z"]),
                         "predicted_time": src["predicted_time"], "horizon": src["horizon"],
-                        "close_gripper_time": src["close_gripper_time"], "frame": src["frame"]})
+                        "close_gripper_time": src["close_gripper_time"], "frame": src["frame"],
+                        "track_age": src.get("track_age", math.nan), "fresh_hits": src.get("fresh_hits", math.nan)})
     if not running:
         out.extend(_unfinished(a) for a in open_attempt.values())
     return out

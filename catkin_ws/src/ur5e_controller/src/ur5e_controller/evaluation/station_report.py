@@ -61,6 +61,8 @@ class Pick:
     predicted_time: float = math.nan
     horizon: float = math.nan
     close_gripper_time: float = math.nan
+    track_age: float = math.nan      # s from the target's last detection to the newest frame, at the goal
+    fresh_hits: float = math.nan     # the target's detections since the camera came back from the last pick
 
 
 @dataclass
@@ -212,6 +214,10 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
                      "reported_success": p.success_reported, "cause": cause, "reason": p.reason,
                      "sent": p.sent, "result": p.result, "predicted_time": p.predicted_time, "horizon": p.horizon,
                      "pred_err_mm": None if math.isnan(err_mm) else round(err_mm, 2),
+                     # the error's parts (true - predicted lip, world frame, mm)
+                     "pred_err_xyz_mm": None if err is None else [round(float(c) * 1e3, 2) for c in err],
+                     "track_age": None if math.isnan(p.track_age) else round(p.track_age, 3),
+                     "fresh_hits": None if math.isnan(p.fresh_hits) else int(p.fresh_hits),
                      "binned_bottle": binned[0] if ok else None})
     # every spawned bottle that is not in the bin: why
     missed: Dict[str, int] = {}

@@ -103,6 +103,10 @@ class Track:
             return np.zeros(0), np.zeros((0, 3))
         return np.array(self._mt[i:]), np.array(self._mp[i:])
 
+    def hits_since(self, stamp: float) -> int:
+        """Detections of this track at or after `stamp`."""
+        return len(self._mt) - bisect.bisect_left(self._mt, stamp)
+
     def position_at(self, stamp: float) -> Optional[np.ndarray]:
         """History position at exactly this stamp, or None."""
         for o in reversed(self.history):
