@@ -12,6 +12,7 @@
   <arg name="horizon" default="0.0" doc="fixed prediction horizon (s); 0: from the planner's time estimate plus a margin"/>
   <arg name="horizon_margin" default="0.35" doc="s added to the planned motion's duration for the horizon"/>
   <arg name="seed" default="0" doc="auto mode's random choice"/>
+  <arg name="min_fresh_hits" default="3" doc="auto mode picks a bottle only after this many detections of it since the arm came back from the last pick (0: off)"/>
   <arg name="pick_log" default="$(env HOME)/.ros/ur5e_station/pick_log.csv" doc="append-only CSV of every pick attempt and every bottle that passed (survives a crash; appended to across runs)"/>
   <arg name="detection_backend" default="onnx" doc="onnx, torch or ultralytics"/>
   <arg name="detection_machine" default="" doc="machine (declared with &lt;machine&gt;) to run the detector on; empty: this one"/>
@@ -27,6 +28,7 @@
     <param name="strategy" value="$(arg strategy)"/>
     <param name="horizon" value="$(arg horizon)"/>
     <param name="horizon_margin" value="$(arg horizon_margin)"/>
+    <param name="min_fresh_hits" value="$(arg min_fresh_hits)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="pick_log" value="$(arg pick_log)"/>
   </node>
