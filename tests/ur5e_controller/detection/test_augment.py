@@ -2,9 +2,7 @@
 import numpy as np
 import pytest
 
-import math
-
-from ur5e_controller.detection.train import FOCAL_OVER_WIDTH, _augment, _homography, _warp_points
+from ur5e_controller.detection.train import _augment
 
 
 def _scene(h=120, w=160, centres=((40.0, 30.0), (100.25, 70.75), (80.0, 60.0))):
@@ -54,21 +52,3 @@ def test_a_lip_pushed_out_of_the_image_becomes_ignored_not_lost():
         assert len(c) + len(ign) == 1
         moved += len(ign)
     assert moved > 0, "a lip at the corner never left the image in 200 augmentations"
-
-
-def test_the_view_change_tilts_the_camera_up_to_15_degrees_and_keeps_the_centre_in_view():
-    """The homography is a turn of the camera about its centre (K R K^-1: its last row is
-    sin(tilt) / f in the turn's direction) then a zoom/roll/shift: tilts up to 15 degrees, most
-    of them large, none beyond; the image centre stays within the shift's 6 %."""
-    h, w = 240, 320
-    f = FOCAL_OVER_WIDTH * w
-    tilts = []
-    for seed in range(300):
-        H = _homography(np.random.default_rng(seed), h, w)
-        # with the zoom s and roll, the last row's norm is sin(tilt) / (f cos(tilt) s ...) ~ tan(tilt) / (f s)
-        tilts.append(math.degrees(math.atan(np.linalg.norm(H[2, :2]) * f)))
-        c = _warp_points(H, np.array([[(w - 1) / 2.0, (h - 1) / 2.0]]))[0]
-        assert abs(c[0] - (w - 1) / 2.0) <= 0.061 * w + 1e-6 and abs(c[1] - (h - 1) / 2.0) <= 0.061 * h + 1e-6
-    tilts = np.array(tilts)
-    assert tilts.max() <= 15.0 * 1.25, "beyond 15 degrees (allowing for the zoom)"
-    assert np.mean(tilts > 8.0) > 0.25 and np.mean(tilts < 0.01) > 0.2, "tilted and untilted views both"

@@ -1,8 +1,7 @@
 """Training LipNet on a YOLO-layout data set (ROS-free). CLI: scripts/train_detector.
 
-Images are loaded once into memory at the network's input size. Augmentation: flips, the camera
-turned about its centre (a homography: up to 15 degrees of tilt) with a small zoom/roll/shift,
-channel swaps, hue turns and desaturation, brightness, gamma, contrast and
+Images are loaded once into memory at the network's input size. Augmentation: flips, a small
+zoom/rotation/shift, channel swaps, hue turns and desaturation, brightness, gamma, contrast and
 per-channel gain, Gaussian noise. AdamW with a cosine learning rate; a checkpoint
 after every epoch (last.pt) and the best by validation AP50 then centre error (best.pt);
 validation metrics printed each epoch. Deterministic for a given seed on one thread.
@@ -85,52 +84,31 @@ def _to_input(boxes: np.ndarray, centres: np.ndarray):
     return boxes / DOWNSCALE, (centres - 0.5) / DOWNSCALE  # edge coords scale; pixel centres shift
 
 
-# the wrist camera's focal length over the image width (554 px of 640): the homography below
-# turns the camera about its centre as a camera of about this focal length would turn
-FOCAL_OVER_WIDTH = 0.866
+def _affine(rng, h, w):
+    """A small random zoom, rotation and shift about the image centre (2x3): the camera a little
+    nearer, farther, turned or tilted than in the renders."""
+    scale = rng.uniform(0.85, 1.2)
+    angle = rng.uniform(-12.0, 12.0)
+    M = cv2.getRotationMatrix2D((w / 2.0, h / 2.0), angle, scale)
+    M[:, 2] += rng.uniform(-0.06, 0.06, 2) * (w, h)
+    return M
 
 
-def _homography(rng, h, w, max_tilt_deg: float = 15.0):
-    """A random view change (3x3, pixel coordinates): the camera turned about its centre by up
-    to max_tilt_deg about an axis in the image plane (K R K^-1, exact for every point whatever
-    its depth; re-centred so that the image centre stays in view), then a small zoom, roll and
-    shift about the image centre: the camera tilted, nearer, farther or turned."""
-    f = FOCAL_OVER_WIDTH * w
-    cx, cy = (w - 1) / 2.0, (h - 1) / 2.0
-    K = np.array([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
-    tilt = math.radians(rng.uniform(0.0, max_tilt_deg)) if rng.uniform() < 0.7 else 0.0
-    phi = rng.uniform(0.0, 2 * math.pi)
-    R, _ = cv2.Rodrigues(np.array([math.cos(phi), math.sin(phi), 0.0]) * tilt)
-    H = K @ R @ np.linalg.inv(K)
-    c = H @ [cx, cy, 1.0]
-    T = np.array([[1.0, 0.0, cx - c[0] / c[2]], [0.0, 1.0, cy - c[1] / c[2]], [0.0, 0.0, 1.0]])
-    A = np.vstack([cv2.getRotationMatrix2D((w / 2.0, h / 2.0), rng.uniform(-12.0, 12.0), rng.uniform(0.85, 1.2)),
-                   [0.0, 0.0, 1.0]])
-    A[:2, 2] += rng.uniform(-0.06, 0.06, 2) * (w, h)
-    H = A @ T @ H
-    return H / H[2, 2]
+def _warp_points(M, pts):
+    return pts @ M[:, :2].T + M[:, 2]
 
 
-def _warp_points(H, pts):
-    """Points (N, 2) through the homography H (3x3)."""
-    q = pts @ H[:2, :2].T + H[:2, 2]
-    return q / (pts @ H[2, :2] + H[2, 2])[:, None]
-
-
-_ELLIPSE = np.stack([np.cos(np.linspace(0, 2 * np.pi, 24, endpoint=False)),
-                     np.sin(np.linspace(0, 2 * np.pi, 24, endpoint=False))], 1)
-
-
-def _warp_boxes(H, b):
-    """The boxes (N, 4: x0 y0 x1 y1, edge coords) of lips after the homography H (edge coords):
-    the bounding box of each box's inscribed ellipse, warped (a lip is round: the warped
-    corners' box would grow with every turn)."""
+def _warp_boxes(M, b):
+    """Axis-aligned boxes around the warped corners of boxes (N, 4: x0 y0 x1 y1, edge coords)."""
     if not len(b):
         return b
-    c, half = (b[:, :2] + b[:, 2:]) / 2, (b[:, 2:] - b[:, :2]) / 2
-    pts = c[:, None, :] + half[:, None, :] * _ELLIPSE[None]                     # N, 24, 2
-    wp = _warp_points(H, pts.reshape(-1, 2)).reshape(len(b), -1, 2)
-    return np.concatenate([wp.min(1), wp.max(1)], 1)
+    corners = np.stack([b[:, [0, 1]], b[:, [2, 1]], b[:, [0, 3]], b[:, [2, 3]]], 1)  # N, 4, 2
+    wc = _warp_points(M, corners.reshape(-1, 2)).reshape(-1, 4, 2)
+    # a rotated square's bounding box grows; a lip stays round: shrink back towards the centre
+    c, half = wc.mean(1), (wc.max(1) - wc.min(1)) / 2
+    a = math.atan2(M[1, 0], M[0, 0])
+    half = half / (abs(math.cos(a)) + abs(math.sin(a)))
+    return np.concatenate([c - half, c + half], 1)
 
 
 def _augment(rng, img, boxes, centres, ign):
@@ -147,17 +125,16 @@ def _augment(rng, img, boxes, centres, ign):
         boxes[:, [1, 3]] = h - boxes[:, [3, 1]]
         ign[:, [1, 3]] = h - ign[:, [3, 1]]
         centres[:, 1] = h - 1 - centres[:, 1]
-    if rng.uniform() < 0.6:
+    if rng.uniform() < 0.5:
         # geometry: centres are pixel coordinates (pixel i at i), boxes edge coordinates
-        H = _homography(rng, h, w)
-        # outside the frame: a flat grey, not a mirror image (mirrored lips would be unlabelled)
-        img = cv2.warpPerspective(np.ascontiguousarray(img), H, (w, h), flags=cv2.INTER_LINEAR,
-                                  borderMode=cv2.BORDER_CONSTANT, borderValue=(float(img.mean()),) * 3)
+        M = _affine(rng, h, w)
+        img = cv2.warpAffine(np.ascontiguousarray(img), M, (w, h), flags=cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_REFLECT_101)
         # cv2 maps pixel coordinates (pixel i at i): centres as they are; edges e = pixel + 0.5
-        S = np.array([[1.0, 0.0, 0.5], [0.0, 1.0, 0.5], [0.0, 0.0, 1.0]])
-        He = S @ H @ np.linalg.inv(S)
-        centres = _warp_points(H, centres) if len(centres) else centres
-        boxes, ign = _warp_boxes(He, boxes), _warp_boxes(He, ign)
+        Me = M.copy()
+        Me[:, 2] += [0.5, 0.5] - M[:, :2] @ [0.5, 0.5]
+        centres = _warp_points(M, centres) if len(centres) else centres
+        boxes, ign = _warp_boxes(Me, boxes), _warp_boxes(Me, ign)
         inside = ((centres[:, 0] >= 0) & (centres[:, 0] <= w - 1) & (centres[:, 1] >= 0) & (centres[:, 1] <= h - 1)
                   if len(centres) else np.zeros(0, bool))
         # a lip pushed over the border: not a target, and not a false positive either
