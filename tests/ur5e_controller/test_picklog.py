@@ -104,11 +104,11 @@ def test_a_log_from_before_the_last_columns_reads(tmp_path):
     """A log written before track_age and fresh_hits were added (its header a prefix of the
     columns) still reads; the missing cells are NaN."""
     p = tmp_path / "old.csv"
-    old = PL.COLUMNS[:15]
+    old = PL.COLUMNS[:PL.FIRST_COLUMNS]
     p.write_text(",".join(old) + "\n" + "2.5,attempt,1,7,0,,,wait,0.1,-0.2,0.9,4.25,1.75,4.5,base\n"
                  + "2.6,attempt,2,8,0,,,wait,0.1\n")   # a cut row: skipped
     rows = PL.read(str(p))
     assert len(rows) == 1 and rows[0]["track_id"] == 7 and rows[0]["frame"] == "base"
-    assert "track_age" not in rows[0]
+    assert math.isnan(rows[0]["track_age"]) and math.isnan(rows[0]["fresh_hits"])
     q = PL.pair_attempts(rows)[0]   # unfinished: no result logged
     assert q["cause"] == "other" and math.isnan(q["track_age"]) and math.isnan(q["fresh_hits"])

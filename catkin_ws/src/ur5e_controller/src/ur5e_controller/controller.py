@@ -94,9 +94,10 @@ class Perception:
 
     def update(self, stamp: float, pixels: np.ndarray, T_base_cam: np.ndarray) -> List[Track]:
         before = None
-        if stamp - self.last_stamp > self.gap:
+        back = stamp - self.last_stamp > self.gap
+        if back:
             self.back_stamp = float(stamp)
-        if stamp - self.last_stamp > self.gap and self._held is not None:
+        if back and self._held is not None:
             # back after a gap (a pick, a dropout): where the confirmed tracks were last seen
             self._tracks_agree = False
             before = {t.id: (np.array(t.last_measurement.position, float), t.last_seen) for t in self.confirmed()}

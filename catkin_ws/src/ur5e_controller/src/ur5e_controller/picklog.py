@@ -33,6 +33,7 @@ COLUMNS = ("stamp", "kind", "attempt", "track_id", "success", "cause", "reason",
            "pred_x", "pred_y", "pred_z", "predicted_time", "horizon", "close_gripper_time", "frame",
            "track_age", "fresh_hits")
 KINDS = ("start", "attempt", "result", "passed", "note")
+FIRST_COLUMNS = 15  # a log's header has at least these (logs from before track_age, fresh_hits were added)
 
 
 def _cell(v) -> str:
@@ -116,23 +117,24 @@ def _parse(row: Dict[str, str]) -> Dict:
 
 
 def read(path: str) -> List[Dict]:
-    """The rows (dicts, typed) of a pick log; rows cut by a crash (wrong column count, bad
-    numbers) are skipped."""
+    """The rows (dicts, typed, with every column) of a pick log; rows cut by a crash (wrong
+    column count, bad numbers) are skipped. A log from before the last columns were added reads
+    with those cells empty (NaN)."""
     rows = []
     with open(path, newline="") as f:
         r = csv.reader(f)
         header = next(r, None)
         if header is None:
             return rows
-        # a log written before the last columns were added has a prefix of them
         cols = tuple(header)
-        if len(cols) < 15 or cols != COLUMNS[:len(cols)]:
+        if len(cols) < FIRST_COLUMNS or cols != COLUMNS[:len(cols)]:
             raise ValueError(f"{path}: not a pick log (header {header})")
+        missing = [""] * (len(COLUMNS) - len(cols))
         for values in r:
             if len(values) != len(cols):
                 continue
             try:
-                row = _parse(dict(zip(cols, values)))
+                row = _parse(dict(zip(COLUMNS, values + missing)))
             except ValueError:
                 continue
             if row["kind"] in KINDS:
@@ -146,7 +148,7 @@ def _unfinished(a: Dict) -> Dict:
             "strategy": a["strategy"], "predicted": (a["pred_x"], a["pred_y"], a["pred_z"]),
             "predicted_time": a["predicted_time"], "horizon": a["horizon"],
             "close_gripper_time": a["close_gripper_time"], "frame": a["frame"],
-            "track_age": a.get("track_age", math.nan), "fresh_hits": a.get("fresh_hits", math.nan)}
+            "track_age": a["track_age"], "fresh_hits": a["fresh_hits"]}
 
 
 def pair_attempts(rows: List[Dict], running: bool = False) -> List[Dict]:
@@ -171,7 +173,7 @@ def pair_attempts(rows: List[Dict], running: bool = False) -> List[Dict]:
                         "predicted": (src["pred_x"], src["pred_y"], src["pred_z"]),
                         "predicted_time": src["predicted_time"], "horizon": src["horizon"],
                         "close_gripper_time": src["close_gripper_time"], "frame": src["frame"],
-                        "track_age": src.get("track_age", math.nan), "fresh_hits": src.get("fresh_hits", math.nan)})
+                        "track_age": src["track_age"], "fresh_hits": src["fresh_hits"]})
     if not running:
         out.extend(_unfinished(a) for a in open_attempt.values())
     return out
