@@ -55,9 +55,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
     s = scn.load(scenario_path)
     duration = float(seconds) if seconds > 0 else s["duration"]
     args = scn.to_launch_args(s)
-    args.update({"picking": True, "mode": s["pick"]["mode"], "strategy": s["pick"]["strategy"],
-                 "horizon": s["pick"]["horizon"],
-                 "controller_seed": s["seed"]})
+    args.update(scn.pick_launch_args(s))
     args.update(extra_args or {})
     os.makedirs(os.path.join(out_dir, "grasp_frames"), exist_ok=True)
     # the controller's own log of every attempt and passed bottle: the report's picks come from it

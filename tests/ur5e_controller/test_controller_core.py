@@ -152,7 +152,8 @@ def test_follow_goal_predicts_the_lip_and_its_velocity_at_the_follow_plans_grasp
     true = truth_of(scene, per, t, g.arrival)
     assert np.linalg.norm(g.lip[:2] - true[:2]) < 0.004, (g.lip, true)
     # the same plan from the goal's own data grasps at the goal's time (what the movement server does)
-    plan = plan_follow(planner, q, g.lip, g.arrival, g.velocity, now + 0.1, picker.close_lead, cfg)
+    contact, _ = cfg.close_timing(CLOSING, picker.stroke, picker.lip_d)  # as the movement server times it
+    plan = plan_follow(planner, q, g.lip, g.arrival, g.velocity, now + 0.1, contact, cfg)
     assert plan.t_grasp == pytest.approx(g.arrival, abs=0.03)
     assert g.horizon == pytest.approx(g.arrival - now)
     with pytest.raises(ValueError, match="strategy"):
@@ -217,6 +218,34 @@ def test_a_belt_that_changed_speed_while_the_camera_was_away_is_not_taken_for_th
     assert used and all(v == pytest.approx(0.13, rel=0.03) for _t, v in used), \
         f"picking must not use the old speed after the change: {used[:5]}"
     assert used[0][0] < 7.5, "a fresh estimate settles again within about a second and a half"
+
+
+def test_at_a_fast_belt_the_estimate_settles_on_distance_and_again_after_every_gap():
+    """At 0.5 m/s a lip crosses the view in about 0.7 s, less than settled_span (1 s) of track
+    history ever: the estimate is trusted once the lips moved settled_travel (0.10 m) in it.
+    After a 6 s gap every track is new (the held estimate cannot be confirmed by tracks seen
+    again), and the fresh estimate, settled at once, must count as checked (it stayed unchecked
+    for ever, and nothing was picked after the first pick)."""
+    speed = 0.5
+    scene = Scene(speed=speed, spacing=0.10, lateral=0.01, y0=-0.5, z=LIP_Z, s_start=-4.0, s_end=6.0, seed=2)
+    cam = camera()
+    T = look_down_pose(0.15, -0.5, LIP_Z + 0.30)
+    per = Perception(cam, tcfg.load(), "base")
+    ready_at = []
+    for t, px, _lab, _n in pixel_frames(scene, cam, T, 30.0, 10.0, noise_px=0.3, seed=4):
+        if t < 3.0 or t >= 9.0:
+            per.update(t, px, T)
+            ready_at.append((t, per.ready))
+    assert per.belt.span < per.settled_span, "the test needs tracks shorter than settled_span"
+    first = next(t for t, ok in ready_at if ok)
+    assert first < 0.6, f"ready only at {first:.2f} s"
+    assert all(ok for t, ok in ready_at if 1.0 <= t < 3.0)
+    back = [(t, ok) for t, ok in ready_at if t >= 9.0]
+    assert any(ok for _t, ok in back), "never ready again after the gap"
+    t_back = next(t for t, ok in back if ok)
+    assert t_back < 9.6, f"ready again only at {t_back:.2f} s"
+    assert all(ok for t, ok in back if t >= t_back), "ready flickers after the gap"
+    assert per.belt.speed == pytest.approx(speed, rel=0.02)
 
 
 def test_after_a_short_gap_the_tracks_seen_again_confirm_the_held_estimate():

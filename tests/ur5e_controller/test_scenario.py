@@ -2,6 +2,7 @@
 import glob
 import os
 
+import numpy as np
 import pytest
 
 from conftest import SRC
@@ -13,7 +14,7 @@ SCENARIOS = sorted(glob.glob(os.path.join(SRC, "ur5e_controller", "scenarios", "
 def test_defaults_are_the_originals_operating_point():
     s = validate({})
     assert s["belt"]["speed"] == 0.10 and s["bottles"]["spacing"] == 0.05 and s["gripper"]["closing_time"] == 0.85
-    assert s["pick"] == {"mode": "auto", "strategy": "wait", "horizon": 0.0}
+    assert s["pick"] == {"mode": "auto", "strategy": "wait", "horizon": 0.0, "home_joints": None}
 
 
 @pytest.mark.parametrize("path", SCENARIOS)
@@ -34,6 +35,9 @@ def test_shipped_scenarios_are_valid(path):
     ({"belt": {"speed_changes": [[1, 0.2, 3]]}}, "speed_changes"),
     ({"bottles": "many"}, "'bottles' must be a mapping"),
     ([1, 2], "mapping"),
+    ({"pick": {"home_joints": [1, 2]}}, "pick.home_joints"),
+    ({"pick": {"home_joints": "up"}}, "pick.home_joints"),
+    ({"pick": {"home_joints": [0, 0, 0, 0, 0, float("nan")]}}, "pick.home_joints"),
 ])
 def test_bad_scenarios_say_what_is_wrong(raw, fragment):
     with pytest.raises(ScenarioError, match=fragment.replace(".", r"\.").replace("(", r"\(")):
@@ -53,3 +57,13 @@ def test_a_broken_file_names_itself(tmp_path):
     p.write_text("gripper: {closing: 1}\n")
     with pytest.raises(ScenarioError, match=str(p)):
         load(str(p))
+
+
+def test_an_observation_pose_goes_to_the_launch_only_when_the_scenario_names_one():
+    from ur5e_controller.scenario import pick_launch_args
+
+    args = pick_launch_args(validate({"pick": {"strategy": "follow"}}))
+    assert args["strategy"] == "follow" and args["picking"] is True and "home_joints" not in args
+    args = pick_launch_args(validate({"pick": {"home_joints": [1.5, -1.5, 1, -1.2, -1.3, -1.6]}}))
+    from ur5e_motion.observation import parse_home_joints
+    np.testing.assert_allclose(parse_home_joints(args["home_joints"]), [1.5, -1.5, 1, -1.2, -1.3, -1.6])

@@ -338,3 +338,44 @@ def test_a_standing_bottle_bad_inputs_and_a_late_grasp_are_refused(planner):
     assert ok.t_grasp - NOW < 5.0
     with pytest.raises(PlanningError, match="max_duration"):
         plan_follow(**args, max_duration=ok.t_grasp - NOW - 0.05)
+
+
+def test_the_close_is_timed_from_the_approach_gap_so_the_pads_touch_just_after_the_grasp_pose():
+    cfg = FollowConfig(approach_gap=0.05, contact_delay=0.05)
+    # 0.085 m in 0.85 s: 0.1 m/s; from 50 mm to a 20 mm lip 0.3 s, sent 0.25 s before the grasp pose
+    contact, send = cfg.close_timing(0.85, 0.085, 0.020)
+    assert contact == pytest.approx(0.05) and send == pytest.approx(-0.25)
+    # fully open (the first design): sent at the grasp pose, the pads on the lip 0.65 s later
+    contact, send = FollowConfig(approach_gap=None).close_timing(0.85, 0.085, 0.020)
+    assert contact == pytest.approx(0.65) and send == 0.0
+    # a gap wider than the stroke is the stroke
+    assert FollowConfig(approach_gap=0.2).close_timing(0.85, 0.085, 0.020) == pytest.approx((0.05, 0.05 - 0.65))
+    with pytest.raises(MotionError, match="approach_gap"):
+        FollowConfig(approach_gap=0.03)   # no room for a lip and its clearance between the pads
+    with pytest.raises(MotionError, match="negative"):
+        FollowConfig(contact_delay=-0.1)
+    with pytest.raises(MotionError, match="lip_diameter"):
+        cfg.close_timing(0.85, 0.085, 0.1)
+
+
+def test_the_pads_corridor_of_the_approach_is_that_of_the_approach_gap(planner, monkeypatch):
+    x0, speed = -0.20, 0.30
+    wide, narrow = dataclasses.replace(FCFG, approach_gap=None), dataclasses.replace(FCFG, approach_gap=0.05)
+    follow(planner, x0, speed, cfg=narrow)
+    monkeypatch.setattr(follow_mod, "LIP_CLEARANCE", 0.03)  # 12.5 mm of corridor fully open, none at 50 mm
+    follow(planner, x0, speed, cfg=wide)
+    with pytest.raises(PlanningError, match=r"approach.*finger would hit a lip"):
+        follow(planner, x0, speed, cfg=narrow)
+
+
+def test_the_grasp_is_at_the_asked_time_when_the_arm_can_be_there_by_then(planner):
+    x0, speed = -0.40, 0.30
+    earliest, *_ = follow(planner, x0, speed)
+    later, lip_w, v_w, _ = follow(planner, x0, speed, grasp_time=earliest.t_grasp + 0.3)
+    assert later.t_grasp == pytest.approx(earliest.t_grasp + 0.3, abs=1e-9)
+    # still over the bottle at the grasp, the approach stretched to the later start
+    np.testing.assert_allclose(tcp_world(planner, later.grasp_q)[0],
+                               lip_w + v_w * (later.t_grasp - NOW) - [0, 0, CFG.grasp_depth], atol=1e-6)
+    assert later.approach_duration > earliest.approach_duration + 0.25
+    too_soon, *_ = follow(planner, x0, speed, grasp_time=NOW + 0.1)
+    assert too_soon.t_grasp == pytest.approx(earliest.t_grasp, abs=1e-9)

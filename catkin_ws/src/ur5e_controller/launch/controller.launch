@@ -12,12 +12,15 @@
   <arg name="horizon" default="0.0" doc="fixed prediction horizon (s); 0: from the planner's time estimate plus a margin"/>
   <arg name="horizon_margin" default="0.35" doc="s added to the planned motion's duration for the horizon"/>
   <arg name="seed" default="0" doc="auto mode's random choice"/>
+  <arg name="home_joints" default="" doc="the observation pose (where the camera's frames are used), 6 joint positions (rad) as a yaml list; empty: motion.yaml's home_joints"/>
   <arg name="min_fresh_hits" default="3" doc="auto mode picks a bottle only after this many detections of it since the arm came back from the last pick (0: off)"/>
   <arg name="pick_log" default="$(env HOME)/.ros/ur5e_station/pick_log.csv" doc="append-only CSV of every pick attempt and every bottle that passed (survives a crash; appended to across runs)"/>
   <arg name="detection_backend" default="onnx" doc="onnx, torch or ultralytics"/>
   <arg name="detection_machine" default="" doc="machine (declared with &lt;machine&gt;) to run the detector on; empty: this one"/>
 
-  <include file="$(find ur5e_controller)/launch/movement.launch"/>
+  <include file="$(find ur5e_controller)/launch/movement.launch">
+    <arg name="home_joints" value="$(arg home_joints)"/>
+  </include>
   <include file="$(find ur5e_controller)/launch/detection.launch">
     <arg name="backend" value="$(arg detection_backend)"/>
     <arg name="machine" value="$(arg detection_machine)"/>
@@ -30,6 +33,7 @@
     <param name="horizon_margin" value="$(arg horizon_margin)"/>
     <param name="min_fresh_hits" value="$(arg min_fresh_hits)"/>
     <param name="seed" value="$(arg seed)"/>
+    <param name="home_joints" type="str" value="$(arg home_joints)"/>
     <param name="pick_log" value="$(arg pick_log)"/>
   </node>
   <node if="$(arg panel)" name="panel" pkg="ur5e_controller" type="panel_node" output="screen">

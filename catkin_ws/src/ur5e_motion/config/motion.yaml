@@ -51,5 +51,8 @@ follow:                              # picking while moving with the bottle (ur5
   hold_margin: 0.10                  # s held at the grasp pose after the gripper's closing time, then lifted
   lift_time: 0.35                    # s, smooth rise, still moving with the bottle (0.25 with lift_height 0.06: accelerations too high)
   lift_height: 0.06                  # above the grasp pose (null: grasp.lift_height); the home motion then lifts further
+  approach_gap: 0.05                 # m, the fingers' gap during the approach (null: fully open); the close is timed so the pads
+                                     # reach the lip contact_delay after the grasp pose: only the last ~30 mm of the stroke is left
+  contact_delay: 0.05                # s after the TCP reaches the grasp pose that the pads touch the lip (with approach_gap)
   start_margin: 0.05                 # s beyond the time-optimal approach (intercept: the approach is that much slower; match: at rest)
   dt: 0.02                           # s between the follow's samples

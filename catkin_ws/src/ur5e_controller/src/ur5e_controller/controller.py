@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
@@ -62,8 +62,11 @@ class Perception:
 
     def __init__(self, camera: CameraModel, cfg: Optional[dict] = None, frame: str = "base",
                  settled_span: float = 1.0, hold_time: float = 10.0, change_sigma: float = 4.0,
-                 change_fraction: float = 0.05):
-        """settled_span: s of track history a belt estimate needs to be trusted for picking;
+                 change_fraction: float = 0.05, settled_travel: float = 0.10, min_settled_span: float = 0.2):
+        """settled_span: s of track history a belt estimate needs to be trusted for picking, or
+        less (at least min_settled_span) where the lips moved settled_travel m in it: the
+        velocity's precision comes from the distance they moved (at 0.5 m/s a lip crosses the
+        camera's view in under settled_span);
         hold_time: s the last such estimate stands in while the camera sees too little (the arm
         away picking, just back), once the fresh estimate is valid (min_span of history) and
         agrees with it; if the fresh one disagrees, by more than change_sigma of their combined
@@ -72,6 +75,7 @@ class Perception:
         fresh one has settled. Before the fresh one is valid, the held one is shown but `ready`
         is False."""
         self.settled_span, self.hold_time = float(settled_span), float(hold_time)
+        self.settled_travel, self.min_settled_span = float(settled_travel), float(min_settled_span)
         self.change_sigma, self.change_fraction = float(change_sigma), float(change_fraction)
         self.belt_changes = 0   # held estimates dropped because the fresh one disagreed
         self._held = None
@@ -117,8 +121,8 @@ class Perception:
     def _settled(self, b, stamp: float):
         """The estimate to use: the fresh one once it rests on settled_span s of history, else
         the last one that did (within hold_time), else the fresh one (maybe invalid)."""
-        if b is not None and b.valid and b.span >= self.settled_span:
-            self._held = b
+        if self._is_settled(b):  # what the camera sees now, on enough history: checked
+            self._held, self._checked = b, True
             return b
         self._checked = True
         if self._held is not None and stamp - self._held.stamp <= self.hold_time:
@@ -133,6 +137,14 @@ class Perception:
             self._checked = self._tracks_agree
             return self._held
         return b
+
+    def _is_settled(self, b) -> bool:
+        """Does the estimate rest on enough history: settled_span s, or settled_travel m of the
+        lips' motion in at least min_settled_span s?"""
+        if b is None or not b.valid:
+            return False
+        return b.span >= self.settled_span or (b.span >= self.min_settled_span
+                                               and b.speed * b.span >= self.settled_travel)
 
     def _held_explains(self, before, stamp: float, tol: float = 0.006) -> bool:
         """Are the tracks seen again after a gap (at least two) where the held belt estimate
@@ -165,8 +177,7 @@ class Perception:
     @property
     def ready(self) -> bool:
         """Is the belt's motion known well enough to pick (a settled estimate, fresh or held)?"""
-        b = self.belt
-        return b is not None and b.valid and b.span >= self.settled_span and self._checked
+        return self._is_settled(self.belt) and self._checked
 
     def fresh_hits(self, track: Track) -> int:
         """Detections of `track` since the camera came back (the first frame after the last gap):
@@ -217,7 +228,9 @@ class PickPlanner:
         self.closing_time = float(closing_time)
         self.stroke, self.lip_d = float(stroke), float(lip_diameter)
         self.margin, self.fixed_horizon, self.max_horizon = float(margin), float(fixed_horizon), float(max_horizon)
-        self.expected_horizon = self.fixed_horizon if self.fixed_horizon > 0 else 2.2  # s; the last pick's, for choosing
+        # s; the last pick's, for choosing (before the first: about what a pick from home takes; a
+        # follow grasps sooner, and a guess too long would put every fast bottle out of reach)
+        self.expected_horizon = self.fixed_horizon if self.fixed_horizon > 0 else (2.2 if strategy == "wait" else 1.2)
 
     @property
     def contact_lead(self) -> float:
@@ -248,6 +261,7 @@ class PickPlanner:
         from ur5e_motion.trajectory import PlanningError
 
         cfg = self.follow_cfg or FollowConfig()
+        contact, _ = cfg.close_timing(self.closing_time, self.stroke, self.lip_d)  # as the movement server's
         start = now + self.margin
         t_ref = now + (self.fixed_horizon if self.fixed_horizon > 0 else self.expected_horizon)
         plan = None
@@ -257,7 +271,7 @@ class PickPlanner:
                 raise NoGoal("prediction", f"no prediction for bottle {track.id}: {a.status if not a.ok else b.status}")
             v = (np.asarray(b.position) - np.asarray(a.position)) / dv
             try:
-                plan = plan_follow(self.planner, q_now, a.position, t_ref, v, start, self.close_lead, cfg,
+                plan = plan_follow(self.planner, q_now, a.position, t_ref, v, start, contact, cfg,
                                    max_duration=self.max_horizon)
             except PlanningError as e:
                 raise NoGoal("reach", f"bottle {track.id}: {e}") from e
@@ -325,30 +339,44 @@ class PickPlanner:
 
 def choose_auto(perception: Perception, picker: PickPlanner, now: float, q_now, rng: np.random.Generator,
                 done: set, lookahead: Optional[float] = None, min_hits: int = 6,
-                slack: float = 0.5, min_fresh_hits: int = 3, max_age: float = 0.15) -> Optional[Track]:
+                slack: float = 0.5, min_fresh_hits: int = 3, max_age: float = 0.15,
+                passed: Optional[Dict[str, int]] = None) -> Optional[Track]:
     """A random confirmed, not yet attempted track whose lip will be reachable `lookahead` s from
     now (default: the picker's last horizon, the time a pick takes to get there), detected at
     least `min_fresh_hits` times since the camera came back from the last pick and in a frame of
     the last `max_age` s before the newest one. A track only carried on from before the pick (not
     seen since, or seen once or twice) is not chosen: the pick's fingers may have pushed that
     bottle, and a pushed bottle's new detections are a new track while the old one coasts on
-    where it was (0 disables the check)."""
+    where it was (0 disables the check). `passed`, if given, counts the confirmed tracks passed
+    over by why: "attempted", "few hits", "not seen again", "out of reach"."""
     if not perception.ready or not perception.fresh(now):  # the belt's motion not settled yet (start-up), or
         return None                                         # no frame since the arm came back
     if lookahead is None:
         lookahead = picker.expected_horizon
     cands = []
+    passed = {} if passed is None else passed
+
+    def skip(why: str):
+        passed[why] = passed.get(why, 0) + 1
+
     for t in perception.confirmed():
-        if t.id in done or t.hits < min_hits:
+        if t.id in done:
+            skip("attempted")
+            continue
+        if t.hits < min_hits:
+            skip("few hits")
             continue
         if min_fresh_hits > 0 and (perception.fresh_hits(t) < min_fresh_hits
                                    or perception.last_stamp - t.last_seen > max_age):
+            skip("not seen again")
             continue
         # reachable where the pick will be, and still a little later (the goal's own horizon may
         # come out longer than the last one)
         p, p2 = perception.predict(t, now + lookahead), perception.predict(t, now + lookahead + slack)
         if p.ok and p2.ok and picker.reachable(p.position, q_now) and picker.reachable(p2.position, q_now):
             cands.append(t)
+        else:
+            skip("out of reach")
     if not cands:
         return None
     return cands[int(rng.integers(len(cands)))]

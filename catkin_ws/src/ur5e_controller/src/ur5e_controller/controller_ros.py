@@ -13,6 +13,9 @@ horizon from the planner's estimate, send the pick (movement action) with a cont
 close_gripper_time (strategy wait, the original's) or the lip's predicted position and velocity at
 the follow plan's grasp time (strategy follow), then the place. Every attempt goes to ~pick_events.
 
+Observation pose: motion.yaml's home_joints, or the parameter ~home_joints (6 joint positions,
+yaml; give the movement server the same); at start the arm is sent there if it is elsewhere.
+
 Reads no ground truth: it subscribes to the detector, the camera's camera_info, joint_states,
 TF, clicked_point and the movement action only. Input that cannot be right is dropped with a
 throttled warning: detections whose u and v differ in length, more than ~max_detections (200),
@@ -21,6 +24,7 @@ NaN or mismatched lengths; points in unknown frames.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import threading
@@ -54,6 +58,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from ur5e_motion.config import MotionConfig, PlanningLimits, default_paths
 from ur5e_motion.follow import FollowConfig
 from ur5e_motion.kinematics import JOINT_NAMES, UR5eKinematics
+from ur5e_motion.observation import parse_home_joints
 from ur5e_motion.planner import MotionPlanner
 
 from . import conversions as cv
@@ -73,6 +78,11 @@ class ControllerNode:
         self.rng = np.random.default_rng(int(g("seed", 0)))
         paths = default_paths()
         self.mcfg = MotionConfig.from_yaml(paths["motion"], paths["gripper"])
+        # another observation pose (the movement server gets the same): frames are used only there
+        home = parse_home_joints(g("home_joints", ""), PlanningLimits.from_yaml(paths["planning_limits"],
+                                                                                 paths["hardware_limits"]))
+        if home is not None:
+            self.mcfg = dataclasses.replace(self.mcfg, home_joints=home)
         self.tf = tf2_ros.Buffer(rospy.Duration(30))
         self._tfl = tf2_ros.TransformListener(self.tf)
         T_world_base = cv.transform_matrix(self.tf.lookup_transform(self.world, self.frame, rospy.Time(0),
@@ -324,6 +334,14 @@ class ControllerNode:
             self._place_if_holding()
         except Exception as e:
             rospy.logerr("controller: placing the bottle held at start failed: %s", e)
+        try:  # the camera's frames are used at the observation pose only: start there
+            self._ensure_home()
+        except Exception as e:
+            self._needs_home = True
+            rospy.logerr("controller: cannot get the arm to the observation pose at start: %s", e)
+        if self.state == "homing" and not self._needs_home:
+            self.state, self.message = "idle", "at the observation pose"
+            self._publish_status()
         next_param = next_home = 0.0
         while not rospy.is_shutdown():
             time.sleep(r_wait)
@@ -348,11 +366,15 @@ class ControllerNode:
             chosen = None
             if tid is None and self.mode == "auto":
                 now, q = rospy.get_time(), self.joints()
-                reasons = []
+                reasons, passed = [], {}
                 with self._lock:
                     chosen = auto_goal(self.perception, self.picker, now, q, self.rng, self._done, reasons=reasons,
-                                       refused=self._refused, min_fresh_hits=self.min_fresh_hits)
+                                       refused=self._refused, min_fresh_hits=self.min_fresh_hits, passed=passed)
                 tid = chosen[0].id if chosen is not None else None
+                passed.pop("attempted", None)
+                if chosen is None and not reasons and passed:
+                    rospy.loginfo_throttle(10, "controller: no bottle to choose; tracks passed over: %s" % ", ".join(
+                        f"{n} {why}" for why, n in sorted(passed.items())))
                 if chosen is None and reasons:  # bottles in view, none pickable: say why
                     rospy.logwarn_throttle(10, "controller: no tracked bottle can be picked now: %s", reasons[-1])
                     if self.message != reasons[-1]:

@@ -12,10 +12,12 @@ Action `movement` (ur5e_station_msgs/Movement): move the TCP to a point and pick
          intercept the bottle (the joint-space approach ends above it moving at its velocity;
          follow.mode match: wait ahead of it and accelerate), descend, close and lift while moving
          with it, decelerate (ur5e_motion.follow), then home; one stamped trajectory through the
-         same FollowJointTrajectory action, timed to the bottle. The close is sent when the TCP is
-         at the grasp pose; the lift starts when the pads have touched the lip (closing time
-         scaled to the lip's diameter) plus follow.hold_margin. max_duration bounds the time to
-         the grasp.
+         same FollowJointTrajectory action, timed to the bottle, grasping at point_time if the
+         arm can be there by then (else as soon as it can). The fingers come at
+         follow.approach_gap (fully open if null) and the close is sent so that the pads touch
+         the lip follow.contact_delay after the TCP reaches the grasp pose (the stroke left at the
+         gripper's measured speed; fully open: sent at the grasp pose); the lift starts then
+         plus follow.hold_margin. max_duration bounds the time to the grasp.
   place: plan to the point, execute, open (to release_gap), lift, home.
 Feedback progress: 1 planned, 2 executing, 3 target reached, 4 gripper closed/opened, 5 moving home.
 Invalid goals are rejected with a reason (also a close_gripper_time or point_time more than
@@ -25,12 +27,15 @@ stamped ahead of the clock counts as stamped now (see _ActionServer). joint_stat
 mismatched lengths are ignored.
 
 Params: ~learn_closing_time (default true), ~learn_from_release (default true); the closing time
-in use is published as ~gripper_closing_time.
+in use is published as ~gripper_closing_time. ~home_joints: the observation pose (6 joint
+positions, rad, as a yaml list; empty: motion.yaml's home_joints), where go home and every pick
+and place end.
 Also: service ~go_home (std_srvs/Trigger). Uses: joint_states, TF, the arm's and gripper's actions,
 robot_description (collision model). Camera-free and ground-truth-free: it only moves the arm.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -59,6 +64,7 @@ from ur5e_motion.config import CollisionConfig, MotionConfig, PlanningLimits, de
 from ur5e_motion.errors import MotionError
 from ur5e_motion.follow import FollowConfig, plan_follow
 from ur5e_motion.kinematics import JOINT_NAMES, UR5eKinematics
+from ur5e_motion.observation import parse_home_joints
 from ur5e_motion.planner import MotionPlanner
 from ur5e_motion.trajectory import PlanningError
 
@@ -97,6 +103,9 @@ class MovementServer:
         self.cfg = MotionConfig.from_yaml(g("motion_config", paths["motion"]), g("gripper_config", paths["gripper"]))
         self.limits = PlanningLimits.from_yaml(g("planning_limits", paths["planning_limits"]),
                                                g("joint_limits", paths["hardware_limits"]))
+        home = parse_home_joints(g("home_joints", ""), self.limits)  # another observation pose
+        if home is not None:
+            self.cfg = dataclasses.replace(self.cfg, home_joints=home)
         self.kin = UR5eKinematics.from_yaml(g("kinematics", paths["kinematics"]), tool=self.cfg.tool_transform())
         self.prefix = g("prefix", "")
         self.joint_names = [self.prefix + n for n in JOINT_NAMES]
@@ -464,40 +473,50 @@ class MovementServer:
         return T[:3, :3] @ np.array([g.vx, g.vy, g.vz])
 
     def _execute_follow(self, gh, g, res):
-        """Grasp while moving with the bottle: one stamped trajectory (approach, dwell, match,
-        descend, hold, lift, stop), the close sent when the TCP is at the grasp pose moving with it."""
+        """Grasp while moving with the bottle: one stamped trajectory (approach, descend, hold,
+        lift, stop), the close sent so the pads touch the lip just after the TCP reaches the grasp
+        pose moving with it (with follow.approach_gap the fingers come at that gap: the close is
+        sent while descending; without it, fully open, at the grasp pose)."""
         p, v = self._point(g), self._vector(g)
         q0 = self.joints()
-        # moving with the bottle, the pads touch the lip after the stroke down to its diameter; the
-        # follow holds that long plus its hold_margin (the grip force builds), then lifts
-        contact = self.closing_time * max(0.0, 1.0 - self.lip_diameter / self.cfg.gripper_open_gap)
+        # the follow holds from the grasp pose until the pads touch the lip, plus its hold_margin
+        # (the grip force builds), then lifts
+        contact, send = self.follow_cfg.close_timing(self.closing_time, self.cfg.gripper_open_gap, self.lip_diameter)
         lead = self.send_lead
         for _ in range(3):  # the plan starts `lead` from now: planning (tens of ms) must finish before
             start = rospy.get_time() + lead
             plan = plan_follow(self.planner, q0, p, g.point_time, v, start, contact, self.follow_cfg,
-                               max_duration=g.max_duration)
+                               max_duration=g.max_duration, grasp_time=g.point_time)
             if rospy.get_time() <= start - 0.005:
                 break
             lead *= 2.0  # a loaded machine: plan again, further ahead
         else:
             raise Aborted("planning took longer than the send lead three times: the follow timing is lost")
+        t_close = plan.t_grasp + send
         res.planned_duration = plan.t_grasp - start
         self._feedback(gh, MovementFeedback.PLANNED)
         state = {"sent": False, "reached": False}
 
         def tick():
             now = rospy.get_time()
-            if not state["sent"] and now >= plan.t_grasp:
+            if not state["sent"] and now >= t_close:
+                gap = self.gap()
+                want = self._approach_gap()
+                if gap is not None and gap > want + 0.003:
+                    rospy.logwarn("movement: the fingers were at %.1f mm, not %.1f, when the follow's close was sent: "
+                                  "the pads touch the lip late", 1000 * gap, 1000 * want)
                 self._close_for_pick()
                 state["sent"] = True
+            if not state["reached"] and now >= plan.t_grasp:
+                state["reached"] = True
                 res.target_reached_time = now
                 self._feedback(gh, MovementFeedback.TARGET_REACHED)
 
         self._feedback(gh, MovementFeedback.EXECUTING)
         self._run(plan.trajectory, gh, "follow", on_tick=tick, start=start)
         if not state["sent"]:
-            raise Aborted("the follow trajectory ended before the grasp time")
-        held, gap = self._finish_close(gh, res)
+            raise Aborted("the follow trajectory ended before the close time")
+        held, gap = self._finish_close(gh, res, hi=self._approach_gap() - 0.005)
         self._feedback(gh, MovementFeedback.MOVING_HOME)
         # the follow's own lift is low (joint accelerations); up clear of the other bottles, then
         # home; where the follow ended near the edge of the reach the straight lift may not fit:
@@ -512,13 +531,18 @@ class MovementServer:
             res.reason = (f"the gripper closed on nothing (gap {1000 * res.gripper_gap:.1f} mm) while following: "
                           "no bottle between the fingers at the close")
 
-    def _finish_close(self, gh, res):
-        """Wait for the pick's close; record it in `res`; learn the closing time from it. Returns
-        (held, gap)."""
+    def _approach_gap(self) -> float:
+        """The fingers' gap for a follow's approach (follow.approach_gap; fully open without it)."""
+        a = self.follow_cfg.approach_gap
+        return self.cfg.gripper_open_gap if a is None else min(a, self.cfg.gripper_open_gap)
+
+    def _finish_close(self, gh, res, hi: Optional[float] = None):
+        """Wait for the pick's close; record it in `res`; learn the closing time from it (`hi`:
+        the top of the free stroke's window, as _learn_closing_time's). Returns (held, gap)."""
         try:
             self._wait_client(self.grip, self.closing_time * 3 + 2.0, "gripper close", gh)
         finally:
-            self._learn_closing_time()
+            self._learn_closing_time(hi=hi)
         r = self.grip.get_result()
         res.gripper_done_time = rospy.get_time()
         res.gripper_gap = r.position if r is not None else float("nan")
@@ -526,12 +550,14 @@ class MovementServer:
         held = r is not None and r.stalled and r.position > self.cfg.hold_min_gap
         return held, (r.position if r is not None else None)
 
-    def _open_for_pick(self):
-        """Open fully (the place leaves the fingers at release_gap): the close's timing counts the
-        stroke from fully open. Sent at the start of the approach; done long before the close."""
+    def _open_for_pick(self, target: Optional[float] = None):
+        """Open fully, or to `target` (a follow's approach_gap; the place leaves release_gap): the
+        close's timing counts the stroke from there. Sent at the start of the approach; done
+        before the close."""
+        target = self.cfg.gripper_open_gap if target is None else target
         gap = self.gap()
-        if gap is None or gap < self.cfg.gripper_open_gap - 0.001:
-            self._grip(self.cfg.gripper_open_gap, wait=False)
+        if gap is None or abs(gap - target) > 0.001:
+            self._grip(target, wait=False)
 
     def _execute(self, gh, res):
         g = gh.get_goal()
@@ -542,7 +568,7 @@ class MovementServer:
                 # opening for the pick would drop it wherever the arm is: a held bottle is released
                 # over the bin only (a place goal)
                 raise Aborted(f"the gripper holds something (gap {1000 * self.gap():.1f} mm): place it first")
-            self._open_for_pick()
+            self._open_for_pick(self._approach_gap() if g.strategy == "follow" else None)
         if g.pick and g.strategy == "follow":
             return self._execute_follow(gh, g, res)
         p = self._point(g)

@@ -42,7 +42,8 @@ t_s the start of the follow, there are two modes (FollowConfig.mode):
   The bottle travels while the arm accelerates from rest twice (approach, match) and dwells:
   at 0.3 m/s and more the start must be planned while the bottle is upstream of the camera's view.
 
-The earliest start t_s >= now + approach duration + start_margin is found by a fixed-point
+The start is grasp_time's (if given and the arm can be there by then: the controller predicted
+the lip for that time) or else the earliest, t_s >= now + approach duration + start_margin, found by a fixed-point
 iteration (the approach's time-optimal duration depends on the start state, which moves with
 t_s); in intercept mode the approach is then stretched (Ruckig's minimum_duration) to end
 exactly at t_s. The follow part is sampled on a time grid, every sample solved by the
@@ -112,6 +113,11 @@ class FollowConfig:
     descend_time / lift_time: the smooth (quintic) descent to / rise from the grasp pose.
     hold_margin: held at the grasp pose for the gripper's closing time plus this, then lifted.
     lift_height: risen this far above the grasp pose; None: motion.yaml's grasp.lift_height.
+    approach_gap: m, the fingers' gap during the approach (set before it; the place leaves
+        release_gap); None: fully open. The close is then timed so the pads reach the lip
+        contact_delay s after the TCP reaches the grasp pose (close_timing): the stroke left is
+        short, so the hold (and the follow path) is shorter. Still the gripper's own speed.
+    contact_delay: see approach_gap.
     start_margin: slack between the time-optimal approach and the follow's start (match: at rest;
         intercept: the approach is slowed down by it).
     dt: sample step of the follow part.
@@ -124,6 +130,8 @@ class FollowConfig:
     hold_margin: float = 0.10
     lift_time: float = 0.35
     lift_height: Optional[float] = 0.06
+    approach_gap: Optional[float] = 0.05
+    contact_delay: float = 0.05
     start_margin: float = 0.05
     dt: float = 0.02
 
@@ -134,18 +142,36 @@ class FollowConfig:
             if f.name == "mode":
                 continue
             v = getattr(self, f.name)
-            if v is None and f.name in ("approach_height", "lift_height"):
+            if v is None and f.name in ("approach_height", "lift_height", "approach_gap"):
                 continue
             if not (isinstance(v, (int, float)) and math.isfinite(v)):
                 raise MotionError(f"follow.{f.name} must be a finite number, got {v!r}")
         if self.acceleration <= 0 or self.dt <= 0 or self.descend_time <= 0 or self.lift_time <= 0:
             raise MotionError("follow: acceleration, descend_time, lift_time and dt must be positive")
-        if self.hold_margin < 0 or self.start_margin < 0:
-            raise MotionError("follow: hold_margin and start_margin must not be negative")
+        if self.hold_margin < 0 or self.start_margin < 0 or self.contact_delay < 0:
+            raise MotionError("follow: hold_margin, start_margin and contact_delay must not be negative")
+        if self.approach_gap is not None and self.approach_gap <= 2.0 * LIP_CLEARANCE:
+            raise MotionError(f"follow.approach_gap must be more than {2000 * LIP_CLEARANCE:.0f} mm (a lip and its "
+                              f"clearance between the pads), got {self.approach_gap}")
         for name in ("approach_height", "lift_height"):
             v = getattr(self, name)
             if v is not None and v < 0:
                 raise MotionError(f"follow.{name} must not be negative")
+
+    def close_timing(self, closing_time: float, open_gap: float, lip_diameter: float) -> Tuple[float, float]:
+        """(contact, send): s after the TCP reaches the grasp pose at which the pads touch the lip
+        (plan_follow's closing_time: held that long plus hold_margin) and at which the close is
+        sent (negative: before, while descending or approaching). The fingers close at
+        open_gap / closing_time (the full stroke's speed) from approach_gap (None: open_gap)."""
+        if not (closing_time > 0 and open_gap > lip_diameter > 0):
+            raise MotionError(f"follow: closing_time and open_gap > lip_diameter > 0 needed, got "
+                              f"{closing_time}, {open_gap}, {lip_diameter}")
+        speed = open_gap / closing_time
+        if self.approach_gap is None:
+            return (open_gap - lip_diameter) / speed, 0.0
+        gap = min(self.approach_gap, open_gap)
+        stroke = max(0.0, gap - lip_diameter) / speed
+        return self.contact_delay, self.contact_delay - stroke
 
     @classmethod
     def from_yaml(cls, path: str) -> "FollowConfig":
@@ -285,13 +311,15 @@ class _Path:
 
 def plan_follow(planner: MotionPlanner, q_now: Sequence[float], lip: Sequence[float], lip_time: float,
                 velocity: Sequence[float], now: float, closing_time: float, cfg: Optional[FollowConfig] = None,
-                max_duration: Optional[float] = None) -> FollowPlan:
+                max_duration: Optional[float] = None, grasp_time: Optional[float] = None) -> FollowPlan:
     """Plan a follow pick of a bottle whose lip's top centre is at `lip` (planning frame) at sim
     time `lip_time`, moving at the constant `velocity` (planning frame; its component along
     planner.up is dropped), from joints `q_now` at rest at sim time `now`.
 
     closing_time: s the gripper takes to close on the lip (held that long plus cfg.hold_margin).
     max_duration: refuse (PlanningError) if the grasp (t_grasp) is later than now + this.
+    grasp_time: sim time to grasp at (the TCP at the grasp pose) if the arm can be there by then
+        (the controller's prediction is for it); None or too soon: the earliest it can.
     Raises PlanningError (naming the phase) for a standing bottle, non-finite inputs, a follow
     out of reach, through a singularity or beyond the joint limits, an intercepting approach
     that dips towards the belt, or a collision."""
@@ -336,9 +364,13 @@ def plan_follow(planner: MotionPlanner, q_now: Sequence[float], lip: Sequence[fl
     # the TCP on the follow path, relative to its start point at grasp height
     offsets = vhat[None] * path.along(tau)[:, None] + up[None] * path.height(tau)[:, None]
     open_gap = mc.gripper_open_gap
+    approach_gap = open_gap if cfg.approach_gap is None else min(cfg.approach_gap, open_gap)
     horizon = max_duration if max_duration is not None else START_HORIZON
     step = max(START_STEP, START_DISTANCE / speed)
     t_lo, tries, stretched = now + cfg.start_margin, 0, 0
+    if grasp_time is not None:
+        grasp_time = float(_finite("grasp_time", grasp_time, ()))
+        t_lo = max(t_lo, grasp_time - t_to_grasp)
     approach = None
     while True:
         # ---- the earliest start t_s >= t_lo with t_s - now - D(t_s) - start_margin in [0, START_TOLERANCE)
@@ -362,7 +394,7 @@ def plan_follow(planner: MotionPlanner, q_now: Sequence[float], lip: Sequence[fl
                                   (qd_start, qdd_start) if intercept else None)
             if intercept:  # ending at t_s moving with the bottle; checked but for collisions
                 approach = _intercepting_approach(planner, q_now, q_start, qd_start, qdd_start, t_s - now,
-                                                  start_point(t_s), vhat, h_app)
+                                                  start_point(t_s), vhat, h_app, approach_gap)
             if planner.checker is not None:
                 # the checker has no bottles: the whole follow with the fingers open
                 for n, a, b in zip(names, path.b[:-1], path.b[1:]):
@@ -471,12 +503,13 @@ def _start_moving(planner: MotionPlanner, p: np.ndarray, v: np.ndarray,
 
 
 def _intercepting_approach(planner: MotionPlanner, q_now: np.ndarray, q1: np.ndarray, qd1: np.ndarray,
-                           qdd1: np.ndarray, T: float, p1: np.ndarray, vhat: np.ndarray, h_app: float) -> JointTrajectory:
+                           qdd1: np.ndarray, T: float, p1: np.ndarray, vhat: np.ndarray, h_app: float,
+                           gap: float) -> JointTrajectory:
     """The approach from q_now at rest to (q1, qd1, qdd1) in exactly T s (Ruckig, all joints
     synchronized, jerk-limited), sampled and checked: joint limits, the TCP never lower than
     APPROACH_DIP below p1 (the follow's start point, h_app above the grasp point, the bottles
-    moving along vhat), the pads never beside the bottles' line while lower than the lips'
-    tops (PAD_REACH, LIP_CLEARANCE); the collision check is the caller's (it is the costliest).
+    moving along vhat), the pads (`gap` apart) never beside the bottles' line while lower than
+    the lips' tops (PAD_REACH, LIP_CLEARANCE); the collision check is the caller's (it is the costliest).
     Raises _Stretched if Ruckig's profile lasts longer than T, else PlanningError with the reason."""
     inp = _approach_input(planner, q_now, q1, qd1, qdd1)
     inp.minimum_duration = T
@@ -512,7 +545,7 @@ def _intercepting_approach(planner: MotionPlanner, q_now: np.ndarray, q1: np.nda
                             f"{-1000 * h[k]:.0f} mm below the start point (at most {1000 * APPROACH_DIP:.0f} mm: "
                             "the bottles are there)")
     low = h + h_app - PAD_REACH < mc.grasp_depth  # the pads lower than the lips' tops
-    corridor = 0.5 * mc.gripper_open_gap - LIP_CLEARANCE
+    corridor = 0.5 * gap - LIP_CLEARANCE
     if np.any(np.abs(off[low]) > corridor):
         k = int(np.argmax(np.where(low, np.abs(off), -1.0)))
         raise PlanningError(f"follow (approach, {tr.t[k]:.2f} s of {T:.2f} s): the pads, below the lips' tops, swing "
