@@ -35,12 +35,14 @@ follow:                              # picking while moving with the bottle (ur5
   # intercept: the joint-space approach ends above the bottle already moving with it (no dwell,
   # no speed ramp); match: it ends at rest ahead of the bottle, then the TCP ramps up to the
   # belt's speed (the first design: the grasp is about speed / acceleration later, 0.33 s at 0.3 m/s).
-  # Latest bottle x (world) at planning time that still fits the arm's reach, from the home pose
-  # (these defaults; lip contact after 0.65 s / the 2F-85's full 0.85 s close; 0.02 m steps):
-  #   intercept: 0.2 m/s +0.18 / +0.14, 0.3 m/s -0.04 / -0.10, 0.4 m/s -0.28 / -0.36, 0.5 m/s -0.48 / -0.56
-  #   match:     0.2 m/s +0.14 / +0.10, 0.3 m/s -0.14 / -0.20, 0.4 m/s -0.44 / -0.52, 0.5 m/s -0.74 / -0.82
-  #   (match with the earlier defaults, 0.08 / 0.40 s down, 0.12 / 0.45 s up, 1.5 m/s^2, 0.15 s: -0.30 / -0.34 at 0.3 m/s)
-  # The camera sees the belt over x = -0.32 .. 0.02 only: the follow fits up to about 0.3 m/s.
+  # Latest bottle x (world) at planning time that still fits the arm's reach (these defaults: the
+  # fingers at approach_gap, the pads on the lip contact_delay after the grasp pose; 0.02 m steps):
+  #   intercept, from home:                        0.2 m/s +0.28, 0.3 m/s -0.04, 0.4 m/s -0.12, 0.5 m/s -0.24
+  #   intercept, camera turned 15 deg upstream:    0.2 m/s +0.28, 0.3 m/s +0.12, 0.4 m/s -0.14, 0.5 m/s -0.20
+  #   match, from home:                            0.2 m/s +0.24, 0.3 m/s +0.04, 0.4 m/s -0.18, 0.5 m/s -0.48
+  #   (fully open, approach_gap null, intercept from home: 0.3 m/s -0.04 / 0.5 m/s -0.48)
+  # The camera at home sees the belt's centre line over x = -0.39 .. -0.05 and tracks need ~0.2 s of
+  # frames: at 0.5 m/s use the observation pose turned upstream (sees -0.52 .. -0.14; scenarios/follow_0.50.yaml).
   mode: intercept                    # intercept | match
   acceleration: 1.0                  # m/s^2, mean of the smooth speed ramps along the belt (T = speed / this; peak 1.875x): the stop
                                      # after the lift (and match's ramp up); its joint accelerations near the reach's end limit how far
@@ -48,7 +50,7 @@ follow:                              # picking while moving with the bottle (ur5
   approach_height: 0.03              # above the grasp pose at the follow's start (null: grasp.approach_height): the pads' lower edges
                                      # (20 mm below the TCP) 2 mm below the lip's top, either side of it; 0.04 in 0.2 s: accelerations too high
   descend_time: 0.20                 # s, smooth descent to the grasp pose, moving with the bottle
-  hold_margin: 0.10                  # s held at the grasp pose after the gripper's closing time, then lifted
+  hold_margin: 0.10                  # s held at the grasp pose after the pads touch the lip (the grip builds), then lifted
   lift_time: 0.35                    # s, smooth rise, still moving with the bottle (0.25 with lift_height 0.06: accelerations too high)
   lift_height: 0.06                  # above the grasp pose (null: grasp.lift_height); the home motion then lifts further
   approach_gap: 0.05                 # m, the fingers' gap during the approach (null: fully open); the close is timed so the pads

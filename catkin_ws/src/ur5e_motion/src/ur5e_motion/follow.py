@@ -55,8 +55,10 @@ before the arm's base) is a later start tried (the approach then takes longer): 
 works, up to 10 s (or max_duration) ahead.
 
 The follow path is |v| (descend_time + closing_time + hold_margin + lift_time) + |v|^2 / (2 a)
-long (intercept; match adds |v|^2 / (2 a) for its ramp): with motion.yaml's defaults and the
-movement server's contact time 0.65 s about 0.44 m at 0.3 m/s and 0.78 m at 0.5 m/s. On the
+long (intercept; match adds |v|^2 / (2 a) for its ramp), closing_time being the time from the
+grasp pose to the pads on the lip: with motion.yaml's defaults (the fingers at approach_gap, the
+close sent while descending, contact_delay 0.05 s) about 0.26 m at 0.3 m/s and 0.48 m at
+0.5 m/s; fully open, with the close sent at the grasp pose (0.65 s to the lip), 0.44 and 0.78 m. On the
 station's belt (its centre line 0.5 m from the base) the stop at lift height must end by about
 world x = +0.6 (beyond, the elbow's accelerations grow past the limits, then the arm runs out of
 reach), so the bottle travels |v| (approach + follow) before that: from the home pose the
