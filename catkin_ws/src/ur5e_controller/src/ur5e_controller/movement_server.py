@@ -13,7 +13,7 @@ Action `movement` (ur5e_station_msgs/Movement): move the TCP to a point and pick
          follow.mode match: wait ahead of it and accelerate), descend, close and lift while moving
          with it, decelerate (ur5e_motion.follow), then home; one stamped trajectory through the
          same FollowJointTrajectory action, timed to the bottle, grasping at point_time if the
-         arm can be there by then (else as soon as it can). The fingers come at
+         arm can be there by then and that plan works (else as soon as it can). The fingers come at
          follow.approach_gap (fully open if null) and the close is sent so that the pads touch
          the lip follow.contact_delay after the TCP reaches the grasp pose (the stroke left at the
          gripper's measured speed; fully open: sent at the grasp pose); the lift starts then
@@ -485,8 +485,13 @@ class MovementServer:
         lead = self.send_lead
         for _ in range(3):  # the plan starts `lead` from now: planning (tens of ms) must finish before
             start = rospy.get_time() + lead
-            plan = plan_follow(self.planner, q0, p, g.point_time, v, start, contact, self.follow_cfg,
-                               max_duration=g.max_duration, grasp_time=g.point_time)
+            try:  # grasping when the controller predicted the lip for
+                plan = plan_follow(self.planner, q0, p, g.point_time, v, start, contact, self.follow_cfg,
+                                   max_duration=g.max_duration, grasp_time=g.point_time)
+            except PlanningError as e:  # else as soon as it can (the lip extrapolated at its velocity)
+                rospy.loginfo("movement: no follow grasping at the point's time (%s): planning the earliest", e)
+                plan = plan_follow(self.planner, q0, p, g.point_time, v, start, contact, self.follow_cfg,
+                                   max_duration=g.max_duration)
             if rospy.get_time() <= start - 0.005:
                 break
             lead *= 2.0  # a loaded machine: plan again, further ahead
