@@ -538,8 +538,7 @@ class MovementServer:
 
     def _approach_gap(self) -> float:
         """The fingers' gap for a follow's approach (follow.approach_gap; fully open without it)."""
-        a = self.follow_cfg.approach_gap
-        return self.cfg.gripper_open_gap if a is None else min(a, self.cfg.gripper_open_gap)
+        return self.follow_cfg.pads_gap(self.cfg.gripper_open_gap)
 
     def _finish_close(self, gh, res, hi: Optional[float] = None):
         """Wait for the pick's close; record it in `res`; learn the closing time from it (`hi`:

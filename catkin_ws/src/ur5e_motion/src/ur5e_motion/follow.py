@@ -160,6 +160,10 @@ class FollowConfig:
             if v is not None and v < 0:
                 raise MotionError(f"follow.{name} must not be negative")
 
+    def pads_gap(self, open_gap: float) -> float:
+        """The fingers' gap during the approach: approach_gap, at most open_gap (None: open_gap)."""
+        return open_gap if self.approach_gap is None else min(self.approach_gap, open_gap)
+
     def close_timing(self, closing_time: float, open_gap: float, lip_diameter: float) -> Tuple[float, float]:
         """(contact, send): s after the TCP reaches the grasp pose at which the pads touch the lip
         (plan_follow's closing_time: held that long plus hold_margin) and at which the close is
@@ -171,8 +175,7 @@ class FollowConfig:
         speed = open_gap / closing_time
         if self.approach_gap is None:
             return (open_gap - lip_diameter) / speed, 0.0
-        gap = min(self.approach_gap, open_gap)
-        stroke = max(0.0, gap - lip_diameter) / speed
+        stroke = max(0.0, self.pads_gap(open_gap) - lip_diameter) / speed
         return self.contact_delay, self.contact_delay - stroke
 
     @classmethod
@@ -366,7 +369,7 @@ def plan_follow(planner: MotionPlanner, q_now: Sequence[float], lip: Sequence[fl
     # the TCP on the follow path, relative to its start point at grasp height
     offsets = vhat[None] * path.along(tau)[:, None] + up[None] * path.height(tau)[:, None]
     open_gap = mc.gripper_open_gap
-    approach_gap = open_gap if cfg.approach_gap is None else min(cfg.approach_gap, open_gap)
+    approach_gap = cfg.pads_gap(open_gap)
     horizon = max_duration if max_duration is not None else START_HORIZON
     step = max(START_STEP, START_DISTANCE / speed)
     t_lo, tries, stretched = now + cfg.start_margin, 0, 0
