@@ -114,7 +114,9 @@ def test_choose_auto_picks_reachable_unattempted_tracks(seen, planner):
         chosen.add(t.id)
     assert len(chosen) >= 2, "the choice is random among the candidates"
     all_ids = {t.id for t in per.confirmed()}
-    assert choose_auto(per, picker, now, MCFG.home_joints, rng, done=all_ids) is None
+    passed = {}
+    assert choose_auto(per, picker, now, MCFG.home_joints, rng, done=all_ids, passed=passed) is None
+    assert passed == {"attempted": len(all_ids)}, "the log says why nothing was chosen"
 
 
 def test_at_pose_tolerances():

@@ -78,17 +78,16 @@ class ControllerNode:
         self.rng = np.random.default_rng(int(g("seed", 0)))
         paths = default_paths()
         self.mcfg = MotionConfig.from_yaml(paths["motion"], paths["gripper"])
-        # another observation pose (the movement server gets the same): frames are used only there
-        home = parse_home_joints(g("home_joints", ""), PlanningLimits.from_yaml(paths["planning_limits"],
-                                                                                 paths["hardware_limits"]))
-        if home is not None:
-            self.mcfg = dataclasses.replace(self.mcfg, home_joints=home)
         self.tf = tf2_ros.Buffer(rospy.Duration(30))
         self._tfl = tf2_ros.TransformListener(self.tf)
         T_world_base = cv.transform_matrix(self.tf.lookup_transform(self.world, self.frame, rospy.Time(0),
                                                                     rospy.Duration(30)))
         kin = UR5eKinematics.from_yaml(paths["kinematics"], tool=self.mcfg.tool_transform())
         limits = PlanningLimits.from_yaml(paths["planning_limits"], paths["hardware_limits"])
+        # another observation pose (the movement server gets the same): frames are used only there
+        home = parse_home_joints(g("home_joints", ""), limits)
+        if home is not None:
+            self.mcfg = dataclasses.replace(self.mcfg, home_joints=home)
         self.planner = MotionPlanner(kin, limits, self.mcfg, T_world_base, checker=None)  # estimates only
         self.info = rospy.wait_for_message("ur5e/camera/camera_info", CameraInfo, timeout=60)
         self.camera_frame = self.info.header.frame_id
