@@ -379,3 +379,38 @@ def test_the_grasp_is_at_the_asked_time_when_the_arm_can_be_there_by_then(planne
     assert later.approach_duration > earliest.approach_duration + 0.25
     too_soon, *_ = follow(planner, x0, speed, grasp_time=NOW + 0.1)
     assert too_soon.t_grasp == pytest.approx(earliest.t_grasp, abs=1e-9)
+
+
+def test_a_follow_replanned_from_the_moving_arm_takes_over_where_it_is(planner):
+    """A correction in flight: 0.3 s into the approach the bottle is found 4 mm further across
+    the belt; the plan from the arm's state there (moving) starts exactly at that state, grasps
+    at the same time and over the corrected lip."""
+    x0, speed = -0.70, 0.50  # the tests' hold is the full closing time: a long follow, planned early
+    first, lip_w, v_w, _ = follow(planner, x0, speed)
+    tr = first.trajectory
+    k = int(np.argmin(np.abs(tr.t - 0.3)))
+    q, qd, qdd, t_now = tr.q[k], tr.qd[k], tr.qdd[k], NOW + tr.t[k]
+    assert np.abs(qd).max() > 0.1, "the arm is moving there"
+    corrected = lip_w + np.array([0.0, 0.004, 0.0])
+    again = plan_follow(planner, q, to_plan(corrected), NOW, T_BASE_W[:3, :3] @ v_w, t_now, CLOSING, FCFG,
+                        grasp_time=first.t_grasp, qd_now=qd, qdd_now=qdd)
+    t2 = again.trajectory
+    np.testing.assert_allclose(t2.q[0], q, atol=1e-9)
+    np.testing.assert_allclose(t2.qd[0], qd, atol=1e-6)
+    np.testing.assert_allclose(t2.qdd[0], qdd, atol=1e-6)
+    # the arm was on a time-optimal approach plus start_margin, and the new plan keeps its own
+    # start_margin of slack: the grasp may come up to that much later
+    assert first.t_grasp - 1e-9 <= again.t_grasp <= first.t_grasp + FCFG.start_margin + START_TOLERANCE
+    # without that slack, and without a correction, it is the plan the arm was on
+    same = plan_follow(planner, q, to_plan(lip_w), NOW, T_BASE_W[:3, :3] @ v_w, t_now, CLOSING,
+                       dataclasses.replace(FCFG, start_margin=0.0), grasp_time=first.t_grasp, qd_now=qd, qdd_now=qdd)
+    assert same.t_grasp == pytest.approx(first.t_grasp, abs=1e-9), "no correction: the plan it was on"
+    np.testing.assert_allclose(same.grasp_q, first.grasp_q, atol=1e-6)
+    np.testing.assert_allclose(tcp_world(planner, again.grasp_q)[0],
+                               corrected + v_w * (again.t_grasp - NOW) - [0, 0, CFG.grasp_depth], atol=1e-6)
+    lim = planner.limits
+    assert np.all(np.abs(t2.qd) <= lim.velocity + 1e-9)
+    assert np.all(np.abs(t2.qdd) <= lim.acceleration * ACCELERATION_TOLERANCE + 1e-6)
+    # from rest it is the plan it was; match mode does not take over from a moving arm
+    with pytest.raises(PlanningError, match="match mode plans from rest"):
+        plan_follow(planner, q, to_plan(corrected), NOW, T_BASE_W[:3, :3] @ v_w, t_now, CLOSING, MATCH, qd_now=qd)

@@ -215,6 +215,39 @@ def test_arm_reaches_the_end_of_a_trajectory_and_cancel_stops_it_smoothly(sim):
     assert accel < 3.0 * 1.5, f"stopping took {accel:.1f} rad/s^2: not smooth"
 
 
+def test_a_goal_stamped_ahead_takes_over_at_its_stamp_and_the_motion_goes_on_without_a_jump(sim):
+    """As the joint_trajectory_controller's trajectory replacement: the new goal preempts the old
+    one at once, but the arm follows the old trajectory until the new one's start time; a new
+    trajectory that starts where the old one is then continues the motion smoothly."""
+    q0, _, _ = sim.arm.state()
+    t0 = sim.t
+    far = q0 + np.array([0.6, -0.3, 0.3, 0.3, 0.4, -0.5])
+    a = PiecewiseTrajectory.from_waypoints([Waypoint(2.0, far, np.zeros(6))], q0, np.zeros(6))
+    sim.arm.start(1, a, t0)
+    run(sim, 0.8)
+    t_switch = sim.t + 0.4
+    q_s, qd_s, _ = sim.arm.setpoint_at(t_switch)
+    np.testing.assert_allclose(q_s, a.sample(t_switch - t0)[0], atol=1e-12)
+    other = q0 + np.array([-0.2, 0.1, -0.2, 0.1, 0.0, 0.3])
+    b = PiecewiseTrajectory.from_waypoints([Waypoint(1.5, other, np.zeros(6))], q_s, qd_s)
+    old = sim.arm.start(2, b, t_switch)
+    assert old is not None and old.goal_id == 1 and old.preempted, "the old goal ends at once, preempted"
+    vels, out = [], None
+    while sim.t < t_switch + 2.0:
+        if sim.t < t_switch - sim.dt:
+            np.testing.assert_allclose(sim.arm.setpoint_at(sim.t)[0], a.sample(sim.t - t0)[0], atol=1e-12,
+                                       err_msg="before its stamp the arm goes on along the old trajectory")
+        out = sim.step() or out
+        vels.append(sim.arm.state()[1])
+    assert out is not None and out.goal_id == 2 and out.code == 0
+    np.testing.assert_allclose(sim.arm.state()[0], other, atol=0.005)
+    vels = np.array(vels)
+    assert np.abs(vels).max() > 0.2
+    accel = np.abs(np.diff(vels, axis=0)).max() / sim.dt
+    # the bridge jumping to the new trajectory's first point 0.4 s early would show as a spike
+    assert accel < 8.0, f"{accel:.1f} rad/s^2 at the switch: the motion jumped"
+
+
 def test_render_process_shows_the_same_image_as_in_process_rendering(station_urdf):
     a = make_sim(station_urdf, camera_enabled=True, render_process=False, camera_latency=0.0)
     b = make_sim(station_urdf, camera_enabled=True, render_process=True, camera_latency=0.0)

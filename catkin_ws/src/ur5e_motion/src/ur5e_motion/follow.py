@@ -316,20 +316,25 @@ class _Path:
 
 def plan_follow(planner: MotionPlanner, q_now: Sequence[float], lip: Sequence[float], lip_time: float,
                 velocity: Sequence[float], now: float, closing_time: float, cfg: Optional[FollowConfig] = None,
-                max_duration: Optional[float] = None, grasp_time: Optional[float] = None) -> FollowPlan:
+                max_duration: Optional[float] = None, grasp_time: Optional[float] = None,
+                qd_now: Optional[Sequence[float]] = None, qdd_now: Optional[Sequence[float]] = None) -> FollowPlan:
     """Plan a follow pick of a bottle whose lip's top centre is at `lip` (planning frame) at sim
     time `lip_time`, moving at the constant `velocity` (planning frame; its component along
-    planner.up is dropped), from joints `q_now` at rest at sim time `now`.
+    planner.up is dropped), from joints `q_now` at sim time `now` (at rest unless qd_now, qdd_now say otherwise).
 
     closing_time: s the gripper takes to close on the lip (held that long plus cfg.hold_margin).
     max_duration: refuse (PlanningError) if the grasp (t_grasp) is later than now + this.
     grasp_time: sim time to grasp at (the TCP at the grasp pose) if the arm can be there by then
         (the controller's prediction is for it); None or too soon: the earliest it can.
+    qd_now, qdd_now: the joints' velocity and acceleration at `now` (default at rest): a plan that
+        takes over from a moving arm (a follow corrected in flight; intercept mode only).
     Raises PlanningError (naming the phase) for a standing bottle, non-finite inputs, a follow
     out of reach, through a singularity or beyond the joint limits, an intercepting approach
     that dips towards the belt, or a collision."""
     cfg = cfg or FollowConfig()
     q_now = _finite("q_now", q_now, (6,))
+    qd_now = np.zeros(6) if qd_now is None else _finite("qd_now", qd_now, (6,))
+    qdd_now = np.zeros(6) if qdd_now is None else _finite("qdd_now", qdd_now, (6,))
     lip = _finite("lip", lip, (3,))
     v = _finite("velocity", velocity, (3,))
     lip_time, now, closing_time = (float(_finite(n, x, ())) for n, x in
@@ -349,6 +354,9 @@ def plan_follow(planner: MotionPlanner, q_now: Sequence[float], lip: Sequence[fl
     h_lift = mc.lift_height if cfg.lift_height is None else cfg.lift_height
     T_m = speed / cfg.acceleration
     intercept = cfg.mode == "intercept"
+    if not intercept and (np.any(qd_now != 0.0) or np.any(qdd_now != 0.0)):
+        raise PlanningError("follow: match mode plans from rest only (its approach ends at rest); intercept "
+                            "takes over from a moving arm")
     names = _Path.FOLLOW if intercept else ("match",) + _Path.FOLLOW
     durations = [cfg.descend_time, closing_time + cfg.hold_margin, cfg.lift_time, T_m]
     path = _Path(speed, T_m, names, durations if intercept else [T_m] + durations, h_app, h_lift)
@@ -361,7 +369,7 @@ def plan_follow(planner: MotionPlanner, q_now: Sequence[float], lip: Sequence[fl
     def start(t_s: float) -> Tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """The joints, velocities, accelerations at the follow's start and the time-optimal approach's duration."""
         if intercept:
-            return _start_moving(planner, start_point(t_s), v, q_now)
+            return _start_moving(planner, start_point(t_s), v, q_now, qd_now, qdd_now)
         q, D = _start(planner, start_point(t_s), q_now)
         return q, np.zeros(6), np.zeros(6), D
 
@@ -399,7 +407,7 @@ def plan_follow(planner: MotionPlanner, q_now: Sequence[float], lip: Sequence[fl
                                   (qd_start, qdd_start) if intercept else None)
             if intercept:  # ending at t_s moving with the bottle; checked but for collisions
                 approach = _intercepting_approach(planner, q_now, q_start, qd_start, qdd_start, t_s - now,
-                                                  start_point(t_s), vhat, h_app, approach_gap)
+                                                  start_point(t_s), vhat, h_app, approach_gap, qd_now, qdd_now)
             if planner.checker is not None:
                 # the checker has no bottles: the whole follow with the fingers open
                 for n, a, b in zip(names, path.b[:-1], path.b[1:]):
@@ -470,12 +478,12 @@ def _start(planner: MotionPlanner, p: np.ndarray, q_now: np.ndarray) -> Tuple[np
 
 
 def _approach_input(planner: MotionPlanner, q0: np.ndarray, q1: np.ndarray, qd1: np.ndarray,
-                    qdd1: np.ndarray) -> InputParameter:
+                    qdd1: np.ndarray, qd0: Optional[np.ndarray] = None, qdd0: Optional[np.ndarray] = None) -> InputParameter:
     lim, mc = planner.limits, planner.cfg
     inp = InputParameter(6)
     inp.current_position = q0.tolist()
-    inp.current_velocity = [0.0] * 6
-    inp.current_acceleration = [0.0] * 6
+    inp.current_velocity = [0.0] * 6 if qd0 is None else np.asarray(qd0, float).tolist()
+    inp.current_acceleration = [0.0] * 6 if qdd0 is None else np.asarray(qdd0, float).tolist()
     inp.target_position = q1.tolist()
     inp.target_velocity = qd1.tolist()
     inp.target_acceleration = qdd1.tolist()
@@ -485,11 +493,12 @@ def _approach_input(planner: MotionPlanner, q0: np.ndarray, q1: np.ndarray, qd1:
     return inp
 
 
-def _start_moving(planner: MotionPlanner, p: np.ndarray, v: np.ndarray,
-                  q_now: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+def _start_moving(planner: MotionPlanner, p: np.ndarray, v: np.ndarray, q_now: np.ndarray,
+                  qd_now: Optional[np.ndarray] = None,
+                  qdd_now: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """The joints at the follow's start point p, their velocity and acceleration there with the TCP
     moving at v (central differences of the IK along p + v t), and the duration of the
-    time-optimal approach from q_now at rest to that state."""
+    time-optimal approach from q_now (at rest, or moving at qd_now, qdd_now) to that state."""
     q = _ik(planner, p, q_now)
     qp, qm = _ik(planner, p + v * START_EPS, q), _ik(planner, p - v * START_EPS, q)
     if max(np.abs(qp - q).max(), np.abs(qm - q).max()) > MAX_STEP:
@@ -503,20 +512,21 @@ def _start_moving(planner: MotionPlanner, p: np.ndarray, v: np.ndarray,
         if abs(arr[j]) > bound[j]:
             raise PlanningError(f"follow (start): joint {j + 1} {what} {abs(arr[j]):.2f} beyond its limit "
                                 f"{bound[j]:.2f} moving with the bottle at {np.round(p, 3).tolist()} m (planning frame)")
-    D = _calculate(_approach_input(planner, q_now, q, qd, qdd), 6).duration
+    D = _calculate(_approach_input(planner, q_now, q, qd, qdd, qd_now, qdd_now), 6).duration
     return q, qd, qdd, D
 
 
 def _intercepting_approach(planner: MotionPlanner, q_now: np.ndarray, q1: np.ndarray, qd1: np.ndarray,
                            qdd1: np.ndarray, T: float, p1: np.ndarray, vhat: np.ndarray, h_app: float,
-                           gap: float) -> JointTrajectory:
-    """The approach from q_now at rest to (q1, qd1, qdd1) in exactly T s (Ruckig, all joints
+                           gap: float, qd0: Optional[np.ndarray] = None,
+                           qdd0: Optional[np.ndarray] = None) -> JointTrajectory:
+    """The approach from q_now (at rest, or at qd0, qdd0) to (q1, qd1, qdd1) in exactly T s (Ruckig, all joints
     synchronized, jerk-limited), sampled and checked: joint limits, the TCP never lower than
     APPROACH_DIP below p1 (the follow's start point, h_app above the grasp point, the bottles
     moving along vhat), the pads (`gap` apart) never beside the bottles' line while lower than
     the lips' tops (PAD_REACH, LIP_CLEARANCE); the collision check is the caller's (it is the costliest).
     Raises _Stretched if Ruckig's profile lasts longer than T, else PlanningError with the reason."""
-    inp = _approach_input(planner, q_now, q1, qd1, qdd1)
+    inp = _approach_input(planner, q_now, q1, qd1, qdd1, qd0, qdd0)
     inp.minimum_duration = T
     try:
         prof = _calculate(inp, 6)

@@ -5,7 +5,11 @@ the active trajectory is sampled and the joints' position motors (PyBullet POSIT
 force-limited at the joints' effort limits) are given the setpoint and its velocity. A goal
 ends successfully once its time is over and every joint is within the goal tolerance; it
 aborts if the arm stays off the goal past the goal time tolerance or leaves a path tolerance.
-Cancelling replaces the trajectory by a constant-deceleration stop.
+Cancelling replaces the trajectory by a constant-deceleration stop. A new goal preempts the
+running one at once, and its trajectory takes over at its start time (the header stamp): until
+then the arm goes on along the one it had (as the joint_trajectory_controller's trajectory
+replacement does), so a trajectory stamped ahead and starting where the old one will be then
+continues the motion without a jump (a follow corrected in flight).
 """
 from __future__ import annotations
 
@@ -63,6 +67,7 @@ class ArmController:
             pb.setJointMotorControl2(body, j, pb.VELOCITY_CONTROL, force=0, physicsClientId=client)
         self.desired = (np.zeros(self.n), np.zeros(self.n), np.zeros(self.n))
         self._holding = False
+        self._prev: Optional[tuple] = None  # (trajectory, its start): followed until the new one starts
 
     # ---------------------------------------------------------------- state
     def state(self):
@@ -79,6 +84,7 @@ class ArmController:
         self.t_start = 0.0
         self.goal_id = None
         self._holding = False
+        self._prev = None
 
     # ---------------------------------------------------------------- goals
     def start(self, goal_id: int, traj: PiecewiseTrajectory, t_start: float,
@@ -88,6 +94,8 @@ class ArmController:
         preempted = None
         if self.goal_id is not None:
             preempted = GoalOutcome(self.goal_id, SUCCESSFUL, "preempted by a new goal", preempted=True)
+        # until t_start the arm goes on along what it was doing (moving, or holding)
+        self._prev = (self.traj, self.t_start) if self.traj is not None else None
         self.traj, self.t_start, self.goal_id = traj, float(t_start), goal_id
         self._holding = False
         gt = np.full(self.n, self.default_goal_tol) if goal_tolerance is None else np.asarray(goal_tolerance, float)
@@ -97,12 +105,24 @@ class ArmController:
         self.path_tol = None if path_tolerance is None else np.asarray(path_tolerance, float)
         return preempted
 
+    def setpoint_at(self, t: float):
+        """(q, qd, qdd) the arm is commanded at sim time t by what it executes now (before a new
+        goal's start: the one it replaces)."""
+        if t < self.t_start and self._prev is not None:
+            traj, t0 = self._prev
+            return traj.sample(t - t0)
+        if self.traj is None:
+            q, qd, _ = self.state()
+            return q, qd, np.zeros(self.n)
+        return self.traj.sample(t - self.t_start)
+
     def cancel(self, t_now: float) -> Optional[GoalOutcome]:
         """Stop smoothly from the current state; returns the cancelled goal's outcome."""
         q, qd, _ = self.state()
         self.traj = PiecewiseTrajectory.stopping(q, qd, self.stop_decel)
         self.t_start = float(t_now)
         self._holding = False
+        self._prev = None
         if self.goal_id is None:
             return None
         out = GoalOutcome(self.goal_id, SUCCESSFUL, "cancelled: arm stopped", preempted=True)
@@ -122,7 +142,9 @@ class ArmController:
         if self.goal_id is None and tau > self.traj.duration and self._holding:
             return None  # at rest on the last setpoint, already commanded: motors keep it
         self._holding = self.goal_id is None and tau > self.traj.duration
-        qd_des = self.traj.sample(tau)
+        if tau >= 0.0:
+            self._prev = None
+        qd_des = self.setpoint_at(t_now)
         self.desired = qd_des
         self.pb.setJointMotorControlArray(
             self.body, self.joints, self.pb.POSITION_CONTROL,
@@ -133,7 +155,7 @@ class ArmController:
         if self.goal_id is None:
             return None
         q, _, _ = self.state()
-        if self.path_tol is not None and tau < self.traj.duration:
+        if self.path_tol is not None and 0.0 <= tau < self.traj.duration:
             err = np.abs(q - qd_des[0])
             bad = np.nonzero((self.path_tol > 0) & (err > self.path_tol))[0]
             if bad.size:

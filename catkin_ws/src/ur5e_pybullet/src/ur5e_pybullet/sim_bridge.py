@@ -305,10 +305,15 @@ class SimBridge:
         gtt = goal.goal_time_tolerance.to_sec()
 
         def start_goal():
-            q, qd, _ = self.sim.arm.state()
-            traj = PiecewiseTrajectory.from_waypoints(pts, q, qd)
-            # a stamped goal starts at its stamp (held until then), an unstamped one now
+            # a stamped goal starts at its stamp (until then the arm goes on along what it was
+            # doing), an unstamped one now; a first segment before the first point starts from
+            # where the arm is then
             t0 = start if start > 0 else self.sim.t
+            if t0 > self.sim.t:
+                q, qd, _ = self.sim.arm.setpoint_at(t0)
+            else:
+                q, qd, _ = self.sim.arm.state()
+            traj = PiecewiseTrajectory.from_waypoints(pts, q, qd)
             old = self.sim.arm.start(gid, traj, t0, goal_tol, gtt, path_tol)
             self.arm_goal = gid
             if old is not None:
