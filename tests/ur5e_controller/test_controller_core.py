@@ -352,3 +352,29 @@ def test_back_from_a_pick_only_bottles_seen_again_are_chosen(planner):
         "the hidden bottle's track is still there, coasting"
     per, off = run(hidden, min_fresh_hits=0)
     assert any(hidden_track in c for c in off), "with the check off the coasting track is a candidate"
+
+
+def test_a_follow_is_corrected_once_from_the_frames_taken_on_the_way_to_the_bottle():
+    from ur5e_controller.controller import FollowCorrection, PickGoal
+
+    v = np.array([0.5, 0.0, 0.0])
+    goal = PickGoal(7, np.array([0.10, -0.50, LIP_Z]), 10.0, 1.2, 1.0, 1.7, 0.0, "motion", "follow", v)
+    c = FollowCorrection(goal, gate=0.012, frames=2, min_offset=0.0015, lead=0.45)
+    lip_at = lambda t, off: goal.lip + v * (t - goal.arrival) + off  # noqa: E731
+    off = np.array([0.001, 0.004, 0.0])   # the bottle is 4 mm further across than the goal said
+    other = lambda t: lip_at(t, np.array([0.10, 0.0, 0.0]))  # noqa: E731  its neighbour, 10 cm on
+    assert c.observe(9.0, np.array([other(9.0)])) is None and not c.offsets, "a lip outside the gate is not it"
+    assert c.observe(9.0, np.array([lip_at(9.0, off), other(9.0)])) is None, "one frame is not enough"
+    lip = c.observe(9.05, np.array([other(9.05), lip_at(9.05, off + [0.0005, -0.0005, 0.0])]))
+    assert lip is not None and c.done
+    np.testing.assert_allclose(lip[:2], goal.lip[:2] + off[:2] + [0.00025, -0.00025], atol=1e-9)
+    assert lip[2] == goal.lip[2]
+    assert c.observe(9.1, np.array([lip_at(9.1, off)])) is None, "once per pick"
+    late = FollowCorrection(goal)
+    assert late.observe(9.6, np.array([lip_at(9.6, off)])) is None and not late.offsets, "too near the grasp"
+    small = FollowCorrection(goal)
+    for t in (9.0, 9.05):
+        out = small.observe(t, np.array([lip_at(t, [0.0005, 0.0, 0.0]), [np.nan] * 3]))
+    assert out is None and small.done and small.correction is None, "under min_offset: no correction"
+    with pytest.raises(ValueError, match="velocity"):
+        FollowCorrection(PickGoal(1, goal.lip, 10.0, 1.0, 1.0, 1.5, 12.0, "motion"))

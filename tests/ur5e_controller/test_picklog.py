@@ -112,3 +112,21 @@ def test_a_log_from_before_the_last_columns_reads(tmp_path):
     assert math.isnan(rows[0]["track_age"]) and math.isnan(rows[0]["fresh_hits"])
     q = PL.pair_attempts(rows)[0]   # unfinished: no result logged
     assert q["cause"] == "other" and math.isnan(q["track_age"]) and math.isnan(q["fresh_hits"])
+
+
+def test_a_correction_in_flight_is_what_the_pairing_reports_as_predicted(tmp_path):
+    log = PL.PickLog(str(tmp_path / "p.csv"))
+    log.write("start", 1.0, reason="controller started")
+    log.write("attempt", 2.0, attempt=1, track_id=4, strategy="follow", pred_x=0.1, pred_y=-0.5, pred_z=0.25,
+              predicted_time=3.2, horizon=1.2, close_gripper_time=0.0, frame="base")
+    log.write("correction", 2.4, attempt=1, track_id=4, strategy="follow", pred_x=0.102, pred_y=-0.496, pred_z=0.25,
+              predicted_time=3.2, horizon=1.2, close_gripper_time=0.0, frame="base", reason="corrected")
+    log.write("result", 4.0, attempt=1, track_id=4, success=True)
+    log.write("attempt", 5.0, attempt=2, track_id=6, strategy="follow", pred_x=0.2, pred_y=-0.5, pred_z=0.25,
+              predicted_time=6.2, horizon=1.2, close_gripper_time=0.0, frame="base")
+    log.write("correction", 5.5, attempt=9, track_id=6, pred_x=9.0, pred_y=9.0, pred_z=9.0)  # another attempt's: ignored
+    log.write("result", 7.0, attempt=2, track_id=6, success=False, cause="grasp")
+    log.close()
+    a, b = PL.pair_attempts(PL.read(str(tmp_path / "p.csv")))
+    assert a["predicted"] == pytest.approx((0.102, -0.496, 0.25)) and a["goal_predicted"] == pytest.approx((0.1, -0.5, 0.25))
+    assert b["predicted"] == pytest.approx((0.2, -0.5, 0.25)) and b["goal_predicted"] is None

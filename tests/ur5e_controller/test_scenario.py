@@ -14,7 +14,8 @@ SCENARIOS = sorted(glob.glob(os.path.join(SRC, "ur5e_controller", "scenarios", "
 def test_defaults_are_the_originals_operating_point():
     s = validate({})
     assert s["belt"]["speed"] == 0.10 and s["bottles"]["spacing"] == 0.05 and s["gripper"]["closing_time"] == 0.85
-    assert s["pick"] == {"mode": "auto", "strategy": "wait", "horizon": 0.0, "home_joints": None}
+    assert s["pick"] == {"mode": "auto", "strategy": "wait", "horizon": 0.0, "home_joints": None,
+                         "follow_correction": False}
 
 
 @pytest.mark.parametrize("path", SCENARIOS)
@@ -36,6 +37,7 @@ def test_shipped_scenarios_are_valid(path):
     ({"bottles": "many"}, "'bottles' must be a mapping"),
     ([1, 2], "mapping"),
     ({"pick": {"home_joints": [1, 2]}}, "pick.home_joints"),
+    ({"pick": {"follow_correction": "yes"}}, "pick.follow_correction"),
     ({"pick": {"home_joints": "up"}}, "pick.home_joints"),
     ({"pick": {"home_joints": [0, 0, 0, 0, 0, float("nan")]}}, "pick.home_joints"),
 ])

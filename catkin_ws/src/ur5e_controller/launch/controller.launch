@@ -12,6 +12,7 @@
   <arg name="horizon" default="0.0" doc="fixed prediction horizon (s); 0: from the planner's time estimate plus a margin"/>
   <arg name="horizon_margin" default="0.35" doc="s added to the planned motion's duration for the horizon"/>
   <arg name="seed" default="0" doc="auto mode's random choice"/>
+  <arg name="follow_correction" default="false" doc="strategy follow: correct the pick in flight from the frames the wrist camera takes while the arm moves to the bottle (movement/follow_update)"/>
   <arg name="home_joints" default="" doc="the observation pose (where the camera's frames are used), 6 joint positions (rad) as a yaml list; empty: motion.yaml's home_joints"/>
   <arg name="min_fresh_hits" default="3" doc="auto mode picks a bottle only after this many detections of it since the arm came back from the last pick (0: off)"/>
   <arg name="pick_log" default="$(env HOME)/.ros/ur5e_station/pick_log.csv" doc="append-only CSV of every pick attempt and every bottle that passed (survives a crash; appended to across runs)"/>
@@ -34,6 +35,7 @@
     <param name="min_fresh_hits" value="$(arg min_fresh_hits)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="home_joints" type="str" value="$(arg home_joints)"/>
+    <param name="follow_correction" value="$(arg follow_correction)"/>
     <param name="pick_log" value="$(arg pick_log)"/>
   </node>
   <node if="$(arg panel)" name="panel" pkg="ur5e_controller" type="panel_node" output="screen">

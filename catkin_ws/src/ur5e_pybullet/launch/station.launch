@@ -54,6 +54,7 @@
   <arg name="strategy" default="wait" doc="with picking: wait (the gripper waits at the predicted point, the original's) or follow (it grasps moving with the bottle)"/>
   <arg name="horizon" default="0.0" doc="with picking: fixed prediction horizon (s); 0: the planner's time estimate plus a margin"/>
   <arg name="controller_seed" default="0" doc="with picking: auto mode's random choice"/>
+  <arg name="follow_correction" default="false" doc="with picking and strategy follow: correct each pick in flight from the wrist camera's frames while the arm moves"/>
   <arg name="home_joints" default="" doc="with picking: the observation pose, 6 joint positions (rad) as a yaml list; empty: motion.yaml's home_joints (scripts/observation_pose --tilt-deg 15: the camera turned upstream)"/>
   <arg name="pick_log" default="$(env HOME)/.ros/ur5e_station/pick_log.csv" doc="with picking: the controller's append-only CSV of every pick attempt and every bottle that passed"/>
   <arg name="detection_backend" default="onnx" doc="with picking: onnx, torch or ultralytics"/>
@@ -118,6 +119,7 @@
     <arg name="horizon" value="$(arg horizon)"/>
     <arg name="seed" value="$(arg controller_seed)"/>
     <arg name="home_joints" value="$(arg home_joints)"/>
+    <arg name="follow_correction" value="$(arg follow_correction)"/>
     <arg name="pick_log" value="$(arg pick_log)"/>
     <arg name="detection_backend" value="$(arg detection_backend)"/>
     <arg name="detection_machine" value="$(arg detection_machine)"/>

@@ -49,6 +49,56 @@ class PickGoal:
     velocity: Optional[np.ndarray] = None  # (3,) follow: the lip's velocity at `arrival`
 
 
+class FollowCorrection:
+    """Corrects a follow pick in flight from the frames the wrist camera takes while the arm moves
+    towards the bottle (it still sees it then).
+
+    The goal says where the lip will be at `arrival` and how it moves; each frame's lips on the
+    lip plane (the camera's pose at the frame's stamp from TF, as at the observation pose) are
+    compared with where the goal puts the lip at that stamp. The nearest within `gate` m is
+    taken for the target; after `frames` such frames the median offset (along and across the
+    belt) is the correction, given once if it is at least `min_offset` m. Only frames stamped
+    `lead` s or more before `arrival` count: the movement server must get the correction before
+    the descent (it replans from the moving arm)."""
+
+    def __init__(self, goal: PickGoal, gate: float = 0.012, frames: int = 2, min_offset: float = 0.0015,
+                 lead: float = 0.45):
+        if goal.velocity is None:
+            raise ValueError("a follow correction needs the goal's velocity")
+        self.goal = goal
+        self.gate, self.frames, self.min_offset, self.lead = float(gate), int(frames), float(min_offset), float(lead)
+        self.offsets: List[np.ndarray] = []
+        self.done = False
+        self.correction: Optional[np.ndarray] = None   # (3,) m, the one given (None: none)
+
+    def predicted(self, stamp: float) -> np.ndarray:
+        return np.asarray(self.goal.lip, float) + np.asarray(self.goal.velocity, float) * (stamp - self.goal.arrival)
+
+    def observe(self, stamp: float, points: np.ndarray) -> Optional[np.ndarray]:
+        """points (N, 3): the frame's lips on the lip plane (tracking frame). Returns the corrected
+        lip position for the goal's `arrival` when a correction is due (once), else None."""
+        if self.done or stamp > self.goal.arrival - self.lead:
+            return None
+        P = np.asarray(points, float).reshape(-1, 3)
+        P = P[np.all(np.isfinite(P), axis=1)]
+        if not len(P):
+            return None
+        pred = self.predicted(stamp)
+        d = np.linalg.norm(P[:, :2] - pred[:2], axis=1)
+        j = int(np.argmin(d))
+        if d[j] > self.gate:
+            return None
+        self.offsets.append(P[j, :2] - pred[:2])
+        if len(self.offsets) < self.frames:
+            return None
+        self.done = True
+        r = np.median(np.array(self.offsets), axis=0)
+        if float(np.linalg.norm(r)) < self.min_offset:
+            return None
+        self.correction = np.array([r[0], r[1], 0.0])
+        return np.asarray(self.goal.lip, float) + self.correction
+
+
 class NoGoal(Exception):
     """No pick possible for this track now; `cause` is prediction, timing or reach."""
 

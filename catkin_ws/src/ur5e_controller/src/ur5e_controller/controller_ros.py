@@ -63,7 +63,7 @@ from ur5e_motion.planner import MotionPlanner
 
 from . import conversions as cv
 from .action_client import SimpleActionClient
-from .controller import NoGoal, Perception, PickPlanner, at_pose, auto_goal
+from .controller import FollowCorrection, NoGoal, Perception, PickPlanner, at_pose, auto_goal
 from .picklog import PickLog
 from .tracking import CameraModel
 from .tracking import config as tcfg
@@ -120,6 +120,10 @@ class ControllerNode:
         self.finger_joints = list(g("finger_joints", ["left_finger_joint", "right_finger_joint"]))
         # auto mode picks a bottle only once the camera has seen it again since the last pick
         self.min_fresh_hits = int(g("min_fresh_hits", 3))
+        # a follow corrected in flight from the frames taken while the arm moves to the bottle
+        self.follow_correction = bool(g("follow_correction", False))
+        self._correction: Optional[FollowCorrection] = None
+        self._correction_goal: Optional[MovementGoal] = None
         self.max_detections = int(g("max_detections", 200))  # lips in one frame; more is not a camera frame
         self.bridge = CvBridge()
         self._lock = threading.RLock()  # re-entrant: helpers such as joints() lock too
@@ -142,6 +146,8 @@ class ControllerNode:
         self.pub_img = rospy.Publisher("~annotated_image", Image, queue_size=2)
         self.pub_markers = rospy.Publisher("~markers", MarkerArray, queue_size=2)
         self.pub_status = rospy.Publisher("~status", ControllerStatus, queue_size=5, latch=True)
+        self.pub_follow_update = rospy.Publisher(g("follow_update_topic", "movement/follow_update"), MovementGoal,
+                                                 queue_size=2)
         self.pub_events = rospy.Publisher("~pick_events", PickEvent, queue_size=50)
         rospy.Subscriber("joint_states", JointState, self._on_js, queue_size=2)
         rospy.Subscriber("ur5e/camera/image_raw", Image, self._on_image, queue_size=2, buff_size=2 ** 24)
@@ -201,9 +207,6 @@ class ControllerNode:
         except (tf2_ros.TransformException, ValueError) as e:  # ValueError: a NUL in the frame id
             rospy.logwarn_throttle(5, "controller: no camera pose at a frame's stamp (%s)", e)
             return
-        if not at_pose(T, self.T_home_cam):
-            self.perception.skipped_off_pose += 1
-            return  # the camera looks elsewhere while the arm picks
         pixels = np.stack([np.asarray(d.u, float), np.asarray(d.v, float)], 1) if len(d.u) else np.zeros((0, 2))
         inside = np.all(np.isfinite(pixels), axis=1) & (pixels[:, 0] > -1) & (pixels[:, 1] > -1) & \
             (pixels[:, 0] < self.info.width) & (pixels[:, 1] < self.info.height)
@@ -211,6 +214,10 @@ class ControllerNode:
             rospy.logwarn_throttle(5, "controller: dropped %d detections outside the %dx%d image", int((~inside).sum()),
                                    self.info.width, self.info.height)
             pixels = pixels[inside]
+        if not at_pose(T, self.T_home_cam):
+            self.perception.skipped_off_pose += 1
+            self._correct_follow(stamp, pixels, T)  # moving towards a followed bottle: it may still be in view
+            return  # the camera looks elsewhere while the arm picks
         with self._lock:
             changes = self.perception.belt_changes
             tracks = self.perception.update(stamp, pixels, T)
@@ -225,6 +232,24 @@ class ControllerNode:
                       predicted_time=float(t.last_seen))
         latency = d.latency + (time.perf_counter() - t0)
         self._publish_tracks(d, T, tracks, latency)
+
+    def _correct_follow(self, stamp: float, pixels: np.ndarray, T_base_cam: np.ndarray):
+        """A follow pick in flight: the frame's lips against where the goal puts the target; a
+        correction due goes to the movement server (movement/follow_update) once."""
+        c, msg = self._correction, self._correction_goal
+        if c is None or c.done or not len(pixels):
+            return
+        rec = self.perception.camera.reconstruct(pixels, T_base_cam, self.perception.lip_z)
+        lip = c.observe(stamp, rec.valid_points())
+        if lip is None:
+            return
+        up = MovementGoal(frame_id=msg.frame_id, x=float(lip[0]), y=float(lip[1]), z=float(lip[2]), pick=True,
+                          max_duration=msg.max_duration, strategy="follow", vx=msg.vx, vy=msg.vy, vz=msg.vz,
+                          point_time=msg.point_time)
+        self.pub_follow_update.publish(up)
+        why = f"corrected from the wrist camera by ({1000 * c.correction[0]:.1f}, {1000 * c.correction[1]:.1f}) mm"
+        rospy.loginfo("controller: follow of bottle %d %s", c.goal.track_id, why)
+        self._event("correction", dataclasses.replace(c.goal, lip=np.asarray(lip, float)), reason=why)
 
     def _bad_detections(self, d: LipDetections, stamp: float) -> str:
         """Why a detections message cannot be a frame of this camera ('' if it can)."""
@@ -467,7 +492,12 @@ class ControllerNode:
                                                  fresh_hits=self.perception.fresh_hits(track))
         self._event("attempt", goal, **seen)
         self._publish_status()
-        res = self._send(mg)
+        if goal.strategy == "follow" and self.follow_correction:
+            self._correction_goal, self._correction = mg, FollowCorrection(goal)
+        try:
+            res = self._send(mg)
+        finally:
+            self._correction = None
         if res is None or not res.success:
             reason = res.reason if res is not None else "no result"
             cause = "timing" if ("max_duration" in reason or "too soon" in reason or "after the gripper" in reason) else \

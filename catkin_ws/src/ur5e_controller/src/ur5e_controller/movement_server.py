@@ -30,6 +30,10 @@ Params: ~learn_closing_time (default true), ~learn_from_release (default true); 
 in use is published as ~gripper_closing_time. ~home_joints: the observation pose (6 joint
 positions, rad, as a yaml list; empty: motion.yaml's home_joints), where go home and every pick
 and place end.
+Topic ~follow_update (ur5e_station_msgs/MovementGoal, as a follow goal's fields): a corrected lip
+for the follow being executed; before its descent it is replanned from the moving arm
+(plan_follow from the commanded state at a trajectory sample send_lead ahead) and the new
+trajectory, stamped there, takes over (the arm controller's trajectory replacement).
 Also: service ~go_home (std_srvs/Trigger). Uses: joint_states, TF, the arm's and gripper's actions,
 robot_description (collision model). Camera-free and ground-truth-free: it only moves the arm.
 """
@@ -57,7 +61,7 @@ from control_msgs.msg import (
 )
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger, TriggerResponse
-from ur5e_station_msgs.msg import MovementAction, MovementFeedback, MovementResult
+from ur5e_station_msgs.msg import MovementAction, MovementFeedback, MovementGoal, MovementResult
 
 from ur5e_motion.collision import CollisionChecker
 from ur5e_motion.config import CollisionConfig, MotionConfig, PlanningLimits, default_paths
@@ -132,6 +136,11 @@ class MovementServer:
         self._js: Optional[JointState] = None
         self._js_log = None  # list while measuring the gripper
         rospy.Subscriber("joint_states", JointState, self._on_js, queue_size=50)
+        # a follow's correction in flight (the controller's, from the wrist camera): the lip's point,
+        # point_time and velocity as in the goal; taken over from the moving arm before the descent
+        self._update_lock = threading.Lock()
+        self._follow_update = None   # (lip, point_time, velocity) in the planning frame
+        rospy.Subscriber("~follow_update", MovementGoal, self._on_follow_update, queue_size=2)
         self.arm = SimpleActionClient(g("arm_action", "scaled_pos_joint_traj_controller/follow_joint_trajectory"),
                                                 FollowJointTrajectoryAction)
         self.grip = SimpleActionClient(g("gripper_action", "gripper_controller/gripper_cmd"), GripperCommandAction)
@@ -497,14 +506,22 @@ class MovementServer:
             lead *= 2.0  # a loaded machine: plan again, further ahead
         else:
             raise Aborted("planning took longer than the send lead three times: the follow timing is lost")
-        t_close = plan.t_grasp + send
         res.planned_duration = plan.t_grasp - start
         self._feedback(gh, MovementFeedback.PLANNED)
-        state = {"sent": False, "reached": False}
+        state = {"sent": False, "reached": False, "plan": plan, "start": start}
+        with self._update_lock:
+            self._follow_update = None  # one for an earlier pick
 
         def tick():
+            with self._update_lock:
+                upd, self._follow_update = self._follow_update, None
+            if upd is not None and not state["sent"]:
+                new = self._take_over((state["plan"], state["start"]), upd, contact)
+                if new is not None:
+                    state["plan"], state["start"] = new
+            plan = state["plan"]
             now = rospy.get_time()
-            if not state["sent"] and now >= t_close:
+            if not state["sent"] and now >= plan.t_grasp + send:
                 gap = self.gap()
                 want = self._approach_gap()
                 if gap is not None and gap > want + 0.003:
@@ -539,6 +556,49 @@ class MovementServer:
     def _approach_gap(self) -> float:
         """The fingers' gap for a follow's approach (follow.approach_gap; fully open without it)."""
         return self.follow_cfg.pads_gap(self.cfg.gripper_open_gap)
+
+    def _on_follow_update(self, g: MovementGoal):
+        nums = [g.x, g.y, g.z, g.vx, g.vy, g.vz, g.point_time]
+        if g.strategy != "follow" or not all(math.isfinite(v) for v in nums) or g.point_time <= 0:
+            rospy.logwarn_throttle(5, "movement: ignored a follow update: strategy follow with finite x, y, z, vx, vy, "
+                                      "vz and point_time > 0 needed")
+            return
+        try:
+            u = (self._point(g), float(g.point_time), self._vector(g))
+        except (tf2_ros.TransformException, ValueError) as e:
+            rospy.logwarn_throttle(5, "movement: ignored a follow update in frame %r: %s", g.frame_id[:80], e)
+            return
+        with self._update_lock:
+            self._follow_update = u
+
+    def _take_over(self, cur, upd, contact):
+        """Replan a follow being executed (`cur`: plan, start) for a corrected lip `upd`, from the
+        arm's commanded state at the first trajectory sample at least send_lead ahead; the arm
+        controller lets the new trajectory take over at its stamp. Returns the new (plan, start),
+        or None (too late, not plannable, or planning took too long)."""
+        plan, start = cur
+        now = rospy.get_time()
+        tr = plan.trajectory
+        k = int(np.searchsorted(tr.t, now + self.send_lead - start))
+        if k >= len(tr.t) or start + tr.t[k] > plan.t_follow_start - 0.1:
+            rospy.loginfo("movement: a follow correction came too late (the descent is near): ignored")
+            return None
+        t_switch = start + float(tr.t[k])
+        p, point_time, v = upd
+        try:
+            new = plan_follow(self.planner, tr.q[k], p, point_time, v, t_switch, contact, self.follow_cfg,
+                              grasp_time=point_time, qd_now=tr.qd[k], qdd_now=tr.qdd[k])
+        except PlanningError as e:
+            rospy.loginfo("movement: no follow from the moving arm for the corrected lip (%s): kept the plan", e)
+            return None
+        if rospy.get_time() > t_switch - 0.005:
+            rospy.logwarn("movement: replanning a follow took too long: the correction is dropped")
+            return None
+        self.arm.send_goal(FollowJointTrajectoryGoal(trajectory=cv.trajectory_msg(new.trajectory, self.joint_names,
+                                                                                  t_switch)))
+        rospy.loginfo("movement: follow corrected in flight, taking over at %.3f s (grasp %+.0f ms)", t_switch,
+                      1000 * (new.t_grasp - plan.t_grasp))
+        return new, t_switch
 
     def _finish_close(self, gh, res, hi: Optional[float] = None):
         """Wait for the pick's close; record it in `res`; learn the closing time from it (`hi`:

@@ -16,6 +16,10 @@ Rows (column `kind`):
              last pick)
     result   how the attempt ended: success (as the controller saw it), cause, reason; also a
              refusal before any goal was sent (attempt columns then empty)
+    correction  a follow pick corrected in flight from the wrist camera (after its attempt row,
+             before its result): the corrected lip (pred_*) for the same predicted_time; the
+             pairing then reports the corrected prediction (what the arm went for) and keeps the
+             goal's as `goal_predicted`
     passed   a confirmed track that left the tracker without being picked, and why
     start    the controller started (a restart after a crash shows as a second start)
     note     anything else worth keeping (e.g. a bottle found in the gripper at start, placed)
@@ -32,7 +36,7 @@ from typing import Dict, Iterable, List, Optional
 COLUMNS = ("stamp", "kind", "attempt", "track_id", "success", "cause", "reason", "strategy",
            "pred_x", "pred_y", "pred_z", "predicted_time", "horizon", "close_gripper_time", "frame",
            "track_age", "fresh_hits")
-KINDS = ("start", "attempt", "result", "passed", "note")
+KINDS = ("start", "attempt", "result", "passed", "note", "correction")
 FIRST_COLUMNS = 15  # a log's header has at least these (logs from before track_age, fresh_hits were added)
 
 
@@ -142,13 +146,24 @@ def read(path: str) -> List[Dict]:
     return rows
 
 
+def _paired(a: Optional[Dict], r: Dict, success, cause: str, reason: str) -> Dict:
+    """One attempt (its row `a`, None for a refusal before a goal) with its end: result row `r`
+    (or the attempt itself for one that never ended)."""
+    src = a if a is not None else r
+    c = src.get("_correction")
+    goal = (src["pred_x"], src["pred_y"], src["pred_z"])
+    return {"attempt": r["attempt"], "track_id": r["track_id"], "sent": a["stamp"] if a else None,
+            "result": r["stamp"], "success": success, "cause": cause, "reason": reason,
+            "strategy": src["strategy"],
+            "predicted": goal if c is None else (c["pred_x"], c["pred_y"], c["pred_z"]),
+            "goal_predicted": goal if c is not None else None,
+            "predicted_time": src["predicted_time"], "horizon": src["horizon"],
+            "close_gripper_time": src["close_gripper_time"], "frame": src["frame"],
+            "track_age": src["track_age"], "fresh_hits": src["fresh_hits"]}
+
+
 def _unfinished(a: Dict) -> Dict:
-    return {"attempt": a["attempt"], "track_id": a["track_id"], "sent": a["stamp"], "result": a["stamp"],
-            "success": False, "cause": "other", "reason": "no result logged (the controller stopped during the pick)",
-            "strategy": a["strategy"], "predicted": (a["pred_x"], a["pred_y"], a["pred_z"]),
-            "predicted_time": a["predicted_time"], "horizon": a["horizon"],
-            "close_gripper_time": a["close_gripper_time"], "frame": a["frame"],
-            "track_age": a["track_age"], "fresh_hits": a["fresh_hits"]}
+    return _paired(a, a, False, "other", "no result logged (the controller stopped during the pick)")
 
 
 def pair_attempts(rows: List[Dict], running: bool = False) -> List[Dict]:
@@ -163,17 +178,13 @@ def pair_attempts(rows: List[Dict], running: bool = False) -> List[Dict]:
             out.extend(_unfinished(a) for a in open_attempt.values())
             open_attempt = {}
         elif r["kind"] == "attempt":
-            open_attempt[r["attempt"]] = r
+            open_attempt[r["attempt"]] = dict(r)
+        elif r["kind"] == "correction":
+            if r["attempt"] in open_attempt:
+                open_attempt[r["attempt"]]["_correction"] = r
         elif r["kind"] == "result":
             a: Optional[Dict] = open_attempt.pop(r["attempt"], None)
-            src = a if a is not None else r
-            out.append({"attempt": r["attempt"], "track_id": r["track_id"], "sent": a["stamp"] if a else None,
-                        "result": r["stamp"], "success": r["success"], "cause": r["cause"], "reason": r["reason"],
-                        "strategy": src["strategy"],
-                        "predicted": (src["pred_x"], src["pred_y"], src["pred_z"]),
-                        "predicted_time": src["predicted_time"], "horizon": src["horizon"],
-                        "close_gripper_time": src["close_gripper_time"], "frame": src["frame"],
-                        "track_age": src["track_age"], "fresh_hits": src["fresh_hits"]})
+            out.append(_paired(a, r, r["success"], r["cause"], r["reason"]))
     if not running:
         out.extend(_unfinished(a) for a in open_attempt.values())
     return out

@@ -6,7 +6,9 @@
     bottles: {spacing: 0.05, spacing_jitter: 0.0, lateral_jitter: 0.02, colors: random}
     camera: {width: 640, height: 480, rate: 15, mount_tilt_deg: 0}
     gripper: {closing_time: 0.85}
-    pick: {mode: auto, strategy: wait, horizon: 0, home_joints: null}   # null: motion.yaml's observation pose
+    pick: {mode: auto, strategy: wait, horizon: 0, home_joints: null, follow_correction: false}
+                             # home_joints null: motion.yaml's observation pose; follow_correction: a
+                             # follow corrected in flight from the wrist camera
     faults:                  # none by default; t: s after the run starts, as belt.speed_changes
       camera_dropout: []     # [{t, duration}]: no camera frames
       camera_latency: []     # [{t, duration, latency, jitter: 0, distribution: uniform|gaussian}]
@@ -37,7 +39,7 @@ DEFAULTS: Dict[str, Any] = {
     "bottles": {"spacing": 0.05, "spacing_jitter": 0.0, "lateral_jitter": 0.02, "colors": "random"},
     "camera": {"width": 640, "height": 480, "rate": 15.0, "mount_tilt_deg": 0.0},
     "gripper": {"closing_time": 0.85},
-    "pick": {"mode": "auto", "strategy": "wait", "horizon": 0.0, "home_joints": None},
+    "pick": {"mode": "auto", "strategy": "wait", "horizon": 0.0, "home_joints": None, "follow_correction": False},
     "faults": {"camera_dropout": [], "camera_latency": [], "gripper_slow": [], "lighting": [], "nudge": [],
                "kill_detector": []},
 }
@@ -124,6 +126,8 @@ def validate(raw: dict) -> dict:
     if s["pick"]["strategy"] not in STRATEGIES:
         raise ScenarioError(f"'pick.strategy' must be one of {STRATEGIES}, got {s['pick']['strategy']!r}")
     _num(s, "pick.horizon", 0.0, 30.0)
+    if not isinstance(s["pick"]["follow_correction"], bool):
+        raise ScenarioError(f"'pick.follow_correction' must be true or false, got {s['pick']['follow_correction']!r}")
     hj = s["pick"]["home_joints"]
     if hj is not None:
         if not (isinstance(hj, list) and len(hj) == 6 and all(
@@ -249,7 +253,8 @@ def to_launch_args(s: dict) -> Dict[str, Any]:
 def pick_launch_args(s: dict) -> Dict[str, Any]:
     """The picking arguments of station.launch (the controller side) for this scenario."""
     args = {"picking": True, "mode": s["pick"]["mode"], "strategy": s["pick"]["strategy"],
-            "horizon": s["pick"]["horizon"], "controller_seed": s["seed"]}
+            "horizon": s["pick"]["horizon"], "controller_seed": s["seed"],
+            "follow_correction": s["pick"]["follow_correction"]}
     hj = s["pick"]["home_joints"]
     if hj is not None:  # else the launch file's default: motion.yaml's
         args["home_joints"] = "[" + ", ".join(repr(v) for v in hj) + "]"

@@ -276,9 +276,12 @@ class SimBridge:
             pts = cv.trajectory_waypoints(goal.trajectory, order)
             with self._lock:
                 q_now = self._snapshot[0].copy()
-            validate_points(pts, self.lower, self.upper, self.vmax, q_now, expected)
             start = goal.trajectory.header.stamp.to_sec()
             now = self.sim.t
+            # a trajectory stamped ahead starts from where the arm will be then (it goes on along
+            # what it does until the stamp: trajectory replacement)
+            q_ref = self.sim.arm.setpoint_at(start)[0] if start > now else q_now
+            validate_points(pts, self.lower, self.upper, self.vmax, q_ref, expected)
             if start > 0 and start + pts[-1].t < now:
                 raise TrajectoryError(
                     f"trajectory ended in the past (header stamp {start:.3f} s + {pts[-1].t:.3f} s < now {now:.3f} s)",

@@ -156,8 +156,8 @@ def validate_points(
 
     Checks: at least one point; finite numbers; array sizes; strictly increasing times from
     t >= 0; every position within [lower, upper]; every given velocity within vmax; and the mean
-    speed of every segment (including from ``q_start`` to the first point) within
-    vmax * (1 + vel_tolerance).
+    speed of every segment (including from ``q_start``, where the arm is when the trajectory
+    starts, to the first point) within vmax * (1 + vel_tolerance).
     """
     if not points:
         raise TrajectoryError("trajectory has no points")

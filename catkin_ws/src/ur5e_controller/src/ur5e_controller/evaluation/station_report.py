@@ -57,12 +57,13 @@ class Pick:
     success_reported: bool
     cause: str
     reason: str
-    predicted: Optional[np.ndarray] = None   # (3,) world
+    predicted: Optional[np.ndarray] = None   # (3,) world: what the arm went for (corrected in flight, if it was)
     predicted_time: float = math.nan
     horizon: float = math.nan
     close_gripper_time: float = math.nan
     track_age: float = math.nan      # s from the target's last detection to the newest frame, at the goal
     fresh_hits: float = math.nan     # the target's detections since the camera came back from the last pick
+    goal_predicted: Optional[np.ndarray] = None  # (3,) world: the goal's prediction, where a follow was corrected
 
 
 @dataclass
@@ -186,12 +187,16 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
                 in_bin_at[e.id] = e.stamp
     picks = sorted(rec.picks, key=lambda p: p.result)
     used_bins = set()
-    rows, errs, causes = [], [], {c: 0 for c in CAUSES}
+    rows, errs, goal_errs, causes = [], [], [], {c: 0 for c in CAUSES}
+    corrected = 0
     aimed: Dict[int, str] = {}
     successes = 0
     for p in picks:
         bid, err = match_pick(p, rec.truth)
         err_mm = float(np.linalg.norm(err) * 1e3) if err is not None else math.nan
+        # the goal's own prediction (before a correction in flight): err is true - predicted
+        goal_err = err if err is None or p.goal_predicted is None else err + (p.predicted - p.goal_predicted)
+        corrected += p.goal_predicted is not None
         start = p.sent if p.sent is not None else p.result
         binned = [b for b, t in in_bin_at.items() if start <= t <= p.result + bin_window and b not in used_bins]
         ok = bool(binned)
@@ -208,6 +213,7 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
             causes[cause] += 1
         if p.sent is not None and math.isfinite(err_mm):
             errs.append(err_mm)
+            goal_errs.append(float(np.linalg.norm(goal_err) * 1e3))
         if bid is not None and not ok:
             aimed.setdefault(bid, cause)
         rows.append({"attempt": p.attempt, "track_id": p.track_id, "bottle": bid, "success": ok,
@@ -216,6 +222,9 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
                      "pred_err_mm": None if math.isnan(err_mm) else round(err_mm, 2),
                      # the error's parts (true - predicted lip, world frame, mm)
                      "pred_err_xyz_mm": None if err is None else [round(float(c) * 1e3, 2) for c in err],
+                     "corrected": p.goal_predicted is not None,
+                     "goal_pred_err_xyz_mm": None if goal_err is None or p.goal_predicted is None
+                     else [round(float(c) * 1e3, 2) for c in goal_err],
                      "track_age": None if math.isnan(p.track_age) else round(p.track_age, 3),
                      "fresh_hits": None if math.isnan(p.fresh_hits) else int(p.fresh_hits),
                      "binned_bottle": binned[0] if ok else None})
@@ -291,6 +300,10 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
         "controller_restarts": max(0, rec.controller_starts - 1),
         "pred_err_mm_p50": round(_percentile(errs, 50), 2),
         "pred_err_mm_p90": round(_percentile(errs, 90), 2),
+        # a follow corrected in flight from the wrist camera: how many, and the goals' own errors
+        "follow_corrections": int(corrected),
+        "goal_pred_err_mm_p50": round(_percentile(goal_errs, 50), 2),
+        "goal_pred_err_mm_p90": round(_percentile(goal_errs, 90), 2),
         "horizon_s_p50": round(_percentile([p.horizon for p in sent], 50), 3),
         "perception_latency_ms_p50": round(_percentile(lat, 50) * 1e3, 2),
         "perception_latency_ms_p99": round(_percentile(lat, 99) * 1e3, 2),
