@@ -147,3 +147,17 @@ def test_markdown_names_the_figures():
     md = sr.markdown(rep, scen, {"plots": "plots.png"})
     assert "success_rate" in md and "prediction 1" in md and "plots.png" in md
     assert not math.isnan(rep["pred_err_mm_p50"])
+
+
+def test_a_corrected_follow_is_judged_by_what_the_arm_went_for_and_the_goal_s_error_is_kept():
+    rec = recording()
+    # pick 1 was corrected in flight: the goal said 6 mm off, the correction brought it to 2 mm
+    rec.picks[0].goal_predicted = lip(1, 7.5) + [0.006, 0.0, 0.0]
+    out = sr.build(rec)
+    r = out["report"]
+    assert r["follow_corrections"] == 1
+    assert r["pred_err_mm_p50"] == pytest.approx((2.0 + 25.0) / 2, abs=0.01)
+    assert r["goal_pred_err_mm_p50"] == pytest.approx((6.0 + 25.0) / 2, abs=0.01)
+    row = out["picks"][0]
+    assert row["corrected"] and row["goal_pred_err_xyz_mm"] == pytest.approx([-6.0, 0.0, 0.0], abs=1e-6)
+    assert not out["picks"][1]["corrected"] and out["picks"][1]["goal_pred_err_xyz_mm"] is None
