@@ -3,7 +3,6 @@ import math
 import os
 
 import numpy as np
-import pybullet as pb
 import pytest
 import yaml
 
@@ -27,14 +26,8 @@ def mount(station_urdf):
     sim = Simulation(SimConfig(urdf=station_urdf, find_package=find_package, initial_joints=list(CFG.home_joints),
                                camera_enabled=False, render_process=False, belt_speed=0.0))
 
-    def pose(name):
-        p, q = sim.robot.link_pose(name)
-        T = np.eye(4)
-        T[:3, :3], T[:3, 3] = np.array(pb.getMatrixFromQuaternion(q)).reshape(3, 3), p
-        return T
-
     try:
-        T_w_base, T_w_tool0, T_w_cam = pose("base"), pose("tool0"), pose("camera_optical_frame")
+        T_w_base, T_w_tool0, T_w_cam = (sim.robot.link_transform(n) for n in ("base", "tool0", "camera_optical_frame"))
     finally:
         sim.close()
     # the kinematics agree with the simulator's arm at home

@@ -494,13 +494,17 @@ class MovementServer:
         lead = self.send_lead
         for _ in range(3):  # the plan starts `lead` from now: planning (tens of ms) must finish before
             start = rospy.get_time() + lead
-            try:  # grasping when the controller predicted the lip for
-                plan = plan_follow(self.planner, q0, p, g.point_time, v, start, contact, self.follow_cfg,
-                                   max_duration=g.max_duration, grasp_time=g.point_time)
-            except PlanningError as e:  # else as soon as it can (the lip extrapolated at its velocity)
-                rospy.loginfo("movement: no follow grasping at the point's time (%s): planning the earliest", e)
-                plan = plan_follow(self.planner, q0, p, g.point_time, v, start, contact, self.follow_cfg,
-                                   max_duration=g.max_duration)
+            # grasping when the controller predicted the lip for, else as soon as it can (the lip
+            # extrapolated at its velocity)
+            for grasp_time in (g.point_time, None):
+                try:
+                    plan = plan_follow(self.planner, q0, p, g.point_time, v, start, contact, self.follow_cfg,
+                                       max_duration=g.max_duration, grasp_time=grasp_time)
+                    break
+                except PlanningError as e:
+                    if grasp_time is None:
+                        raise
+                    rospy.loginfo("movement: no follow grasping at the point's time (%s): planning the earliest", e)
             if rospy.get_time() <= start - 0.005:
                 break
             lead *= 2.0  # a loaded machine: plan again, further ahead

@@ -14,6 +14,7 @@ import tempfile
 import xml.etree.ElementTree as ET
 from typing import Callable, Dict, List, Optional
 
+import numpy as np
 import pybullet as pb
 
 from .errors import ModelError
@@ -131,6 +132,14 @@ class LoadedBody:
             return self.links[name]
         except KeyError:
             raise ModelError(f"the model has no link '{name}'") from None
+
+    def link_transform(self, name_or_index) -> np.ndarray:
+        """(4, 4) pose of a link frame in the world (link_pose as a matrix)."""
+        p, q = self.link_pose(name_or_index)
+        T = np.eye(4)
+        T[:3, :3] = np.array(pb.getMatrixFromQuaternion(q)).reshape(3, 3)
+        T[:3, 3] = p
+        return T
 
     def link_pose(self, name_or_index):
         """(position (3,), quaternion xyzw (4,)) of a link frame in the world."""

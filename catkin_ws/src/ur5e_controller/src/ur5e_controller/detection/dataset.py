@@ -141,11 +141,11 @@ class DatasetGenerator:
         self.cid = self.sim.client
         self.limits = PlanningLimits.from_yaml(P["planning_limits"], P["hardware_limits"])
         # tool0 -> camera_optical_frame (the nominal mount), read off the loaded URDF
-        T_tool = self._pose(*self.sim.robot.link_pose("tool0"))
-        T_cam = self._pose(*self.sim.robot.link_pose("camera_optical_frame"))
+        T_tool = self.sim.robot.link_transform("tool0")
+        T_cam = self.sim.robot.link_transform("camera_optical_frame")
         self.T_tool_cam = np.linalg.inv(T_tool) @ T_cam
         self.kin = UR5eKinematics.from_yaml(P["kinematics"], tool=self.T_tool_cam)
-        T_bl = self._pose(*self.sim.robot.link_pose("base"))
+        T_bl = self.sim.robot.link_transform("base")
         self.T_base_world = np.linalg.inv(T_bl)
         self.belt = self.sim.belt_path
         self.belt_link = self.sim.robot.link("conveyor_belt_link")
