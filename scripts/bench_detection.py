@@ -7,7 +7,8 @@ degrees. It is generated (seeded) if the data set is missing.
   ap50, precision, recall        at IoU 0.5 (precision/recall at the node's score threshold 0.3)
   center_error_px_p50/p95        distance of the detected centre to the true lip centre (px)
   latency_ms_p50/p99             per 640x480 frame, pre-processing and NMS included, 1 thread
-Top-level keys are the default backend's (onnx); every backend's are under "backends".
+Top-level keys are the default backend's (onnx, both stages); every backend's are under
+"backends", and "onnx_one_stage" is the first stage alone (refiner none), for comparison.
 """
 import argparse
 import glob
@@ -46,11 +47,11 @@ def _test_set(root: str, n: int, seed: int):
     return imgs, boxes, centres, ignore
 
 
-def run_backend(name: str, imgs, boxes, centres, ignore, threads: int = 1) -> dict:
+def run_backend(name: str, imgs, boxes, centres, ignore, threads: int = 1, refiner: str = "default") -> dict:
     from ur5e_controller.detection.backends import make_detector
     from ur5e_controller.detection.metrics import evaluate
 
-    det = make_detector(name, None, threads=threads, score_threshold=0.05)  # all scores, for the AP
+    det = make_detector(name, None, threads=threads, score_threshold=0.05, refiner=refiner)  # all scores, for the AP
     for img in imgs[:5]:  # warm-up
         det.detect(img)
     dets, lat = [], []
@@ -82,11 +83,14 @@ def main(argv):
         import ultralytics  # noqa: F401  (optional)
     except ImportError:
         progress("  (ultralytics not installed: no YOLOv8 backend measured)")
-    for b in backends:
-        r = run_backend(b, imgs, boxes, centres, ignore)
-        progress(f"  {b}: {json.dumps(r)}")
-        out["backends"][b] = r
-    main_b = "onnx" if "onnx" in out["backends"] else backends[0]
+    runs = [(b, b, "default") for b in backends]
+    if "onnx" in backends:
+        runs.append(("onnx_one_stage", "onnx", "none"))
+    for key, b, refiner in runs:
+        r = run_backend(b, imgs, boxes, centres, ignore, refiner=refiner)
+        progress(f"  {key}: {json.dumps(r)}")
+        out["backends"][key] = r
+    main_b = "onnx" if "onnx" in out["backends"] else backends[0]  # both stages
     out.update(out["backends"][main_b])
     out["default_backend"] = main_b
     out["threads"] = 1

@@ -6,7 +6,7 @@ import numpy as np
 
 from conftest import find_package
 from ur5e_controller.detection.dataset import TRAIN, DatasetGenerator
-from ur5e_controller.detection.train import TrainConfig, load_split, train
+from ur5e_controller.detection.train import RefinerConfig, TrainConfig, load_refiner, load_split, train, train_refiner
 
 
 def test_generate_a_tiny_set_and_train_a_few_steps(tmp_path, station_urdf):
@@ -30,3 +30,14 @@ def test_generate_a_tiny_set_and_train_a_few_steps(tmp_path, station_urdf):
         losses = [h["loss"] for h in json.load(f)]
     assert np.mean(losses[-2:]) < 0.7 * losses[0], f"loss did not fall: {losses}"
     assert os.path.exists(os.path.join(hist_dir, "best.pt"))
+
+    # the second stage on the same tiny set, learning from this stage 1's proposals
+    train_refiner(root, hist_dir, os.path.join(hist_dir, "best.pt"),
+                  RefinerConfig(epochs=10, batch=64, lr=3e-3, seed=1, threads=2), log=lambda *_: None, progress=False)
+    with open(os.path.join(hist_dir, "refiner_history.json")) as f:
+        hist = json.load(f)
+    losses = [h["loss"] for h in hist]
+    assert np.mean(losses[-2:]) < 0.7 * losses[0], f"the refiner's loss did not fall: {losses}"
+    assert all(h["lips"] > 0 and h["crops"] > h["lips"] for h in hist)
+    model, state = load_refiner(os.path.join(hist_dir, "refiner_last.pt"))
+    assert state["detector"] == "best.pt"

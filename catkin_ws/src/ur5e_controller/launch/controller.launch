@@ -17,6 +17,7 @@
   <arg name="min_fresh_hits" default="3" doc="auto mode picks a bottle only after this many detections of it since the arm came back from the last pick (0: off)"/>
   <arg name="pick_log" default="$(env HOME)/.ros/ur5e_station/pick_log.csv" doc="append-only CSV of every pick attempt and every bottle that passed (survives a crash; appended to across runs)"/>
   <arg name="detection_backend" default="onnx" doc="onnx, torch or ultralytics"/>
+  <arg name="detection_refiner" default="default" doc="the detector's second stage: default, none, or a weights file"/>
   <arg name="detection_machine" default="" doc="machine (declared with &lt;machine&gt;) to run the detector on; empty: this one"/>
 
   <include file="$(find ur5e_controller)/launch/movement.launch">
@@ -24,6 +25,7 @@
   </include>
   <include file="$(find ur5e_controller)/launch/detection.launch">
     <arg name="backend" value="$(arg detection_backend)"/>
+    <arg name="refiner" value="$(arg detection_refiner)"/>
     <arg name="machine" value="$(arg detection_machine)"/>
   </include>
   <node name="controller" pkg="ur5e_controller" type="ur5e_controller_node" output="screen" respawn="true">

@@ -58,6 +58,7 @@
   <arg name="home_joints" default="" doc="with picking: the observation pose, 6 joint positions (rad) as a yaml list; empty: motion.yaml's home_joints (scripts/observation_pose --tilt-deg 15: the camera turned upstream)"/>
   <arg name="pick_log" default="$(env HOME)/.ros/ur5e_station/pick_log.csv" doc="with picking: the controller's append-only CSV of every pick attempt and every bottle that passed"/>
   <arg name="detection_backend" default="onnx" doc="with picking: onnx, torch or ultralytics"/>
+  <arg name="detection_refiner" default="default" doc="with picking: the detector's second stage: default, none, or a weights file"/>
   <arg name="detection_machine" default="" doc="with picking: a machine declared with &lt;machine&gt; to run the detector on; empty: this one"/>
 
   <param name="/use_sim_time" value="true"/>
@@ -122,6 +123,7 @@
     <arg name="follow_correction" value="$(arg follow_correction)"/>
     <arg name="pick_log" value="$(arg pick_log)"/>
     <arg name="detection_backend" value="$(arg detection_backend)"/>
+    <arg name="detection_refiner" value="$(arg detection_refiner)"/>
     <arg name="detection_machine" value="$(arg detection_machine)"/>
   </include>
 

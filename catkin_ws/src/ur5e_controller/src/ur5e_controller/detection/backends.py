@@ -4,6 +4,10 @@
   onnx         the same network exported to ONNX, run by onnxruntime (faster on a CPU)
   ultralytics  real YOLOv8 weights (.pt) for users who have them; only if the optional
                `ultralytics` package is installed (it is not a dependency of the station)
+The torch and onnx backends run two stages: LipNet's proposals (down to a score of
+refine.PROPOSAL_THRESHOLD, the best refine.MAX_PROPOSALS), then the refiner (refine.py) on a
+full-resolution crop of each, in the same backend (lip_refiner.pt / lip_refiner.onnx).
+`refiner="none"` runs LipNet alone.
 Each runs on a set number of CPU threads (1 by default: the station has other work for the rest).
 """
 from __future__ import annotations
@@ -15,20 +19,35 @@ from typing import Optional
 import numpy as np
 
 from .model import DOWNSCALE, Detections, decode, preprocess
+from .refine import MAX_PROPOSALS, PROPOSAL_THRESHOLD, Refiner
 
 PKG_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
 DEFAULT_WEIGHTS = os.path.join(PKG_DIR, "models", "lip_detector.pt")
 DEFAULT_ONNX = os.path.join(PKG_DIR, "models", "lip_detector.onnx")
+DEFAULT_REFINER = {"torch": os.path.join(PKG_DIR, "models", "lip_refiner.pt"),
+                   "onnx": os.path.join(PKG_DIR, "models", "lip_refiner.onnx")}
 
 
 class DetectorError(Exception):
     """The detector could not be built or could not run."""
 
 
+def _onnx_session(path: str, threads: int):
+    import onnxruntime as ort
+
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = threads
+    so.inter_op_num_threads = 1
+    so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    return ort.InferenceSession(path, so, providers=["CPUExecutionProvider"])
+
+
 class _Base:
     def __init__(self, score_threshold: float, iou_threshold: float):
         self.score_threshold, self.iou_threshold = score_threshold, iou_threshold
         self.last_latency = 0.0
+        self.refiner: Optional[Refiner] = None
 
     def detect(self, rgb: np.ndarray) -> Detections:
         """Lips in a full-frame RGB uint8 image (H, W, 3); pre-processing and NMS included."""
@@ -36,26 +55,38 @@ class _Base:
             raise DetectorError(f"expected an RGB uint8 image of at least 16x16, got {rgb.dtype} {rgb.shape}")
         t0 = time.perf_counter()
         out = self._run(preprocess(rgb))
-        dets = decode(out, self.score_threshold, self.iou_threshold, DOWNSCALE, image_size=(rgb.shape[1], rgb.shape[0]))
+        threshold = min(self.score_threshold, PROPOSAL_THRESHOLD) if self.refiner else self.score_threshold
+        dets = decode(out, threshold, self.iou_threshold, DOWNSCALE, image_size=(rgb.shape[1], rgb.shape[0]))
         keep = (dets.centres[:, 0] < rgb.shape[1]) & (dets.centres[:, 1] < rgb.shape[0])  # not in the padding
         dets = Detections(dets.centres[keep], dets.boxes[keep], dets.scores[keep])
+        if self.refiner:
+            dets = self.refiner.refine(rgb, dets, self.score_threshold)
         self.last_latency = time.perf_counter() - t0
         return dets
 
 
 class TorchDetector(_Base):
     def __init__(self, weights: str = DEFAULT_WEIGHTS, threads: int = 1, score_threshold: float = 0.3,
-                 iou_threshold: float = 0.5):
+                 iou_threshold: float = 0.5, refiner: Optional[str] = None):
         super().__init__(score_threshold, iou_threshold)
         import torch
 
-        from .train import load_model
+        from .refine import torch_runner
+        from .train import load_model, load_refiner
 
         if not os.path.exists(weights):
             raise DetectorError(f"no weights at {weights}")
         torch.set_num_threads(threads)
         self.torch = torch
         self.model, self.state = load_model(weights)
+        if refiner:
+            if not os.path.exists(refiner):
+                raise DetectorError(f"no refiner weights at {refiner} (refiner 'none' runs the detector alone)")
+            try:
+                model, _ = load_refiner(refiner)
+            except (ValueError, KeyError, RuntimeError) as e:
+                raise DetectorError(f"cannot load the refiner {refiner}: {e}") from e
+            self.refiner = Refiner(torch_runner(model), MAX_PROPOSALS, iou_threshold)
 
     def _run(self, x: np.ndarray) -> np.ndarray:
         with self.torch.inference_mode():
@@ -64,19 +95,18 @@ class TorchDetector(_Base):
 
 class OnnxDetector(_Base):
     def __init__(self, path: str = DEFAULT_ONNX, threads: int = 1, score_threshold: float = 0.3,
-                 iou_threshold: float = 0.5):
+                 iou_threshold: float = 0.5, refiner: Optional[str] = None):
         super().__init__(score_threshold, iou_threshold)
-        import onnxruntime as ort
-
         if not os.path.exists(path):
             raise DetectorError(f"no ONNX model at {path} (make it with scripts/train_detector --export-onnx)")
-        so = ort.SessionOptions()
-        so.intra_op_num_threads = threads
-        so.inter_op_num_threads = 1
-        so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        self.session = ort.InferenceSession(path, so, providers=["CPUExecutionProvider"])
+        self.session = _onnx_session(path, threads)
         self.input = self.session.get_inputs()[0].name
+        if refiner:
+            if not os.path.exists(refiner):
+                raise DetectorError(f"no ONNX refiner at {refiner} (refiner 'none' runs the detector alone)")
+            rs = _onnx_session(refiner, threads)
+            name = rs.get_inputs()[0].name
+            self.refiner = Refiner(lambda x: rs.run(None, {name: x})[0], MAX_PROPOSALS, iou_threshold)
 
     def _run(self, x: np.ndarray) -> np.ndarray:
         return self.session.run(None, {self.input: x})[0][0]
@@ -107,12 +137,19 @@ class UltralyticsDetector(_Base):
 
 
 def make_detector(backend: str = "onnx", path: Optional[str] = None, threads: int = 1, score_threshold: float = 0.3,
-                  iou_threshold: float = 0.5):
+                  iou_threshold: float = 0.5, refiner: Optional[str] = "default"):
+    """A detector. refiner: "default" (the package's lip_refiner for the backend), "none" (LipNet
+    alone) or a path (.pt for torch, .onnx for onnx); the ultralytics backend has none."""
     backend = backend.lower()
+    refiner = (refiner or "none").strip()
+    if refiner.lower() == "none":
+        refiner = None
+    elif refiner.lower() == "default":
+        refiner = DEFAULT_REFINER.get(backend)
     if backend == "torch":
-        return TorchDetector(path or DEFAULT_WEIGHTS, threads, score_threshold, iou_threshold)
+        return TorchDetector(path or DEFAULT_WEIGHTS, threads, score_threshold, iou_threshold, refiner)
     if backend == "onnx":
-        return OnnxDetector(path or DEFAULT_ONNX, threads, score_threshold, iou_threshold)
+        return OnnxDetector(path or DEFAULT_ONNX, threads, score_threshold, iou_threshold, refiner)
     if backend == "ultralytics":
         if not path:
             raise DetectorError("backend 'ultralytics' needs the path of YOLOv8 weights")
@@ -130,4 +167,18 @@ def export_onnx(weights: str, out: str, frame_size=(640, 480)) -> str:
     x = torch.zeros(1, 3, frame_size[1] // DOWNSCALE, frame_size[0] // DOWNSCALE)
     torch.onnx.export(model, x, out, input_names=["image"], output_names=["grid"], opset_version=17,
                       dynamic_axes={"image": {2: "h", 3: "w"}, "grid": {2: "gh", 3: "gw"}}, dynamo=False)
+    return out
+
+
+def export_refiner_onnx(weights: str, out: str) -> str:
+    """Export refiner .pt weights to ONNX (input Nx3xCROPxCROP, N dynamic)."""
+    import torch
+
+    from .refine import CROP
+    from .train import load_refiner
+
+    model, _ = load_refiner(weights)
+    x = torch.zeros(4, 3, CROP, CROP)
+    torch.onnx.export(model, x, out, input_names=["crops"], output_names=["refined"], opset_version=17,
+                      dynamic_axes={"crops": {0: "n"}, "refined": {0: "n"}}, dynamo=False)
     return out

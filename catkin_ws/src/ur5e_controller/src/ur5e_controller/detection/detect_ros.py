@@ -7,7 +7,8 @@ Topic ~detections (ur5e_station_msgs/LipDetections): with ~stream, every frame o
 stamped with the image's stamp (streaming use; stale frames are dropped, not queued).
 
 Parameters: backend (onnx | torch | ultralytics), weights (path; default the package's models/),
-threads (1), score_threshold (0.3), image_topic (ur5e/camera/image_raw), stream (true).
+refiner (default | none | a path: the second stage, backends.py), threads (1), score_threshold
+(0.3), image_topic (ur5e/camera/image_raw), stream (true).
 """
 from __future__ import annotations
 
@@ -29,7 +30,8 @@ class DetectionNode:
         g = lambda n, d: rospy.get_param("~" + n, d)  # noqa: E731
         self.backend = g("backend", "onnx")
         weights = g("weights", "") or None
-        self.detector = make_detector(self.backend, weights, int(g("threads", 1)), float(g("score_threshold", 0.3)))
+        self.detector = make_detector(self.backend, weights, int(g("threads", 1)), float(g("score_threshold", 0.3)),
+                                      refiner=str(g("refiner", "default")))
         self.bridge = CvBridge()
         self._lock = threading.Lock()  # one frame at a time through the network
         self.pub = rospy.Publisher("~detections", LipDetections, queue_size=5)
@@ -37,7 +39,8 @@ class DetectionNode:
         if g("stream", True):
             rospy.Subscriber(g("image_topic", "ur5e/camera/image_raw"), Image, self._on_image, queue_size=1,
                              buff_size=2 ** 24)
-        rospy.loginfo("object_detect: %s backend ready", self.backend)
+        rospy.loginfo("object_detect: %s backend ready (%s)", self.backend,
+                      "with the refiner" if getattr(self.detector, "refiner", None) else "one stage")
 
     def _detect(self, msg):
         rgb = image_to_rgb(msg, self.bridge)

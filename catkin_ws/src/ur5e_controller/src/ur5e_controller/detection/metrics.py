@@ -50,13 +50,12 @@ def evaluate(dets: Sequence[Detections], gt_boxes: Sequence[np.ndarray], gt_cent
                 else:
                     fp += 1
     ap = average_precision(scored, n_gt)
-    errs_a = np.array(errs) if errs else np.array([np.nan])
     return {
         "ap50": ap,
         "precision": tp / max(tp + fp, 1),
         "recall": tp / max(n_gt, 1),
-        "center_error_px_p50": float(np.nanpercentile(errs_a, 50)),
-        "center_error_px_p95": float(np.nanpercentile(errs_a, 95)),
+        "center_error_px_p50": float(np.percentile(errs, 50)) if errs else float("nan"),  # nan: no true positive
+        "center_error_px_p95": float(np.percentile(errs, 95)) if errs else float("nan"),
         "lips": n_gt,
         "true_positives": tp,
         "false_positives": fp,

@@ -178,15 +178,18 @@ def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float = 0.5) -> List[int]:
     """Indices of the boxes kept by greedy non-maximum suppression, best first."""
-    order = list(np.argsort(-np.asarray(scores)))
+    scores = np.asarray(scores)
+    order = np.argsort(-scores, kind="stable")
+    if len(order) == 0:
+        return []
+    ious = box_iou(boxes[order], boxes[order])
+    gone = np.zeros(len(order), bool)
     keep: List[int] = []
-    while order:
-        i = order.pop(0)
-        keep.append(int(i))
-        if not order:
-            break
-        ious = box_iou(boxes[i:i + 1], boxes[order])[0]
-        order = [j for j, o in zip(order, ious) if o <= iou_threshold]
+    for k in range(len(order)):
+        if gone[k]:
+            continue
+        keep.append(int(order[k]))
+        gone |= ious[k] > iou_threshold
     return keep
 
 

@@ -22,7 +22,8 @@ import torch
 
 from .labels import read_yolo
 from .metrics import evaluate
-from .model import DOWNSCALE, STRIDE, LipNet, decode, encode_targets, loss_fn
+from .model import DOWNSCALE, STRIDE, Detections, LipNet, decode, encode_targets, loss_fn
+from .refine import MAX_PROPOSALS, PROPOSAL_THRESHOLD
 
 
 @dataclass
@@ -38,9 +39,10 @@ class TrainConfig:
     score_threshold: float = 0.3
 
 
-def load_split(root: str, split: str, max_images: int = 0):
-    """(images (N, h, w, 3) uint8 at input size, boxes list (full-frame edge coords),
-    centres list (full-frame pixels), full-frame size (W, H), names, ignore-box list)."""
+def load_split(root: str, split: str, max_images: int = 0, downscale: int = DOWNSCALE):
+    """(images (N, h, w, 3) uint8 at input size (the full frame with downscale=1), boxes list
+    (full-frame edge coords), centres list (full-frame pixels), full-frame size (W, H), names,
+    ignore-box list)."""
     files = sorted(glob.glob(os.path.join(root, "images", split, "*.jpg")) +
                    glob.glob(os.path.join(root, "images", split, "*.png")))
     if max_images:
@@ -58,7 +60,8 @@ def load_split(root: str, split: str, max_images: int = 0):
         size = size or (W, H)
         if (W, H) != size:
             raise ValueError(f"{f} is {W}x{H}; every image of a set must have one size ({size})")
-        rgb = cv2.resize(bgr[..., ::-1], (W // DOWNSCALE, H // DOWNSCALE), interpolation=cv2.INTER_AREA)
+        rgb = (np.ascontiguousarray(bgr[..., ::-1]) if downscale == 1 else
+               cv2.resize(bgr[..., ::-1], (W // downscale, H // downscale), interpolation=cv2.INTER_AREA))
         lab = os.path.join(root, "labels", split, name + ".txt")
         b = read_yolo(lab, W, H) if os.path.exists(lab) else np.zeros((0, 4))
         meta = os.path.join(root, "meta", split, name + ".json")
@@ -252,6 +255,131 @@ def train(root: str, out_dir: str, cfg: TrainConfig, log=print, progress: bool =
 def load_model(path: str) -> Tuple[LipNet, dict]:
     state = torch.load(path, map_location="cpu", weights_only=False)
     model = LipNet(state.get("width", 24))
+    model.load_state_dict(state["model"])
+    model.eval()
+    return model, state
+
+
+# ------------------------------------------------------------------------ the refiner (stage 2)
+@dataclass
+class RefinerConfig:
+    epochs: int = 14
+    batch: int = 256
+    lr: float = 3e-3
+    weight_decay: float = 1e-4
+    width: int = 12
+    seed: int = 0
+    threads: int = 2
+    max_images: int = 0
+    proposal_threshold: float = PROPOSAL_THRESHOLD
+    max_proposals: int = MAX_PROPOSALS
+    score_threshold: float = 0.3
+
+
+def propose(model, full_imgs, threshold: float, frame_size) -> list:
+    """Stage-1 detections (full frame) of full-frame RGB images, down to `threshold`."""
+    small = np.stack([cv2.resize(im, (im.shape[1] // DOWNSCALE, im.shape[0] // DOWNSCALE),
+                                 interpolation=cv2.INTER_AREA) for im in full_imgs])
+    return predict_batch(model, small, frame_size, score_threshold=threshold)
+
+
+def _top(d: Detections, n: int) -> Detections:
+    o = np.argsort(-d.scores)[:n]
+    return Detections(d.centres[o], d.boxes[o], d.scores[o])
+
+
+def refine_all(refiner_model, full_imgs, proposals, cfg: RefinerConfig) -> list:
+    from .refine import Refiner, torch_runner
+
+    refiner_model.eval()
+    r = Refiner(torch_runner(refiner_model), cfg.max_proposals)
+    return [r.refine(im, p, 0.05) for im, p in zip(full_imgs, proposals)]
+
+
+def train_refiner(root: str, out_dir: str, detector: str, cfg: RefinerConfig, log=print,
+                  progress: bool = True) -> Dict[str, float]:
+    """Train the refiner on crops of <root>/images/train around lips, stage-1 proposals of the
+    `detector` weights and background; validate the two stages together on <root>/images/val
+    each epoch. Writes out_dir/refiner_last.pt (after every epoch) and refiner_history.json. The
+    last epoch is the one kept: the one-cycle schedule ends there at its lowest rate, and the
+    validation split, drawn like the training split, has no lips left to tell epochs apart by
+    (AP50 0.99 from the third epoch on). Returns its validation metrics."""
+    from .refine import RefineNet, photometric, sample_crops
+    from .refine import loss_fn as refine_loss
+
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    rng = np.random.default_rng(cfg.seed)
+    os.makedirs(out_dir, exist_ok=True)
+    imgs, boxes, centres, size, _, ignores = load_split(root, "train", cfg.max_images, downscale=1)
+    v_imgs, v_boxes, v_centres, _, _, v_ignores = load_split(root, "val", cfg.max_images, downscale=1)
+    stage1, _ = load_model(detector)
+    # the proposals the refiner will see: the best max_proposals (decode gives them best first)
+    props = [_top(p, cfg.max_proposals) for p in propose(stage1, imgs, cfg.proposal_threshold, size)]
+    v_props = [_top(p, cfg.max_proposals) for p in propose(stage1, v_imgs, cfg.proposal_threshold, size)]
+    base = evaluate(propose(stage1, v_imgs, 0.05, size), v_boxes, v_centres, cfg.score_threshold, ignore=v_ignores)
+    log(f"refiner: train {len(imgs)} images, {sum(len(p) for p in props)} stage-1 proposals; stage 1 alone on val: "
+        f"AP50 {base['ap50']:.4f}, centre err p50 {base['center_error_px_p50']:.3f} px")
+    model = RefineNet(cfg.width)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    history: List[dict] = []
+    sched = None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        tqdm = None
+    for epoch in range(1, cfg.epochs + 1):
+        t0 = time.time()
+        parts = [sample_crops(rng, im, b, c, ig, (p.centres, p.boxes))
+                 for im, b, c, ig, p in zip(imgs, boxes, centres, ignores, props)]
+        X = np.concatenate([p[0] for p in parts])
+        L = np.concatenate([p[1] for p in parts])
+        R = np.concatenate([p[2] for p in parts])
+        steps = math.ceil(len(X) / cfg.batch)
+        if sched is None:  # the sample count varies a little per epoch: sized on the first
+            sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr, total_steps=int(cfg.epochs * steps * 1.1),
+                                                        pct_start=0.1)
+        order = rng.permutation(len(X))
+        model.train()
+        losses = []
+        it = range(steps)
+        bar = tqdm(it, desc=f"epoch {epoch}/{cfg.epochs}", leave=False, disable=not progress) if tqdm else it
+        for s in bar:
+            idx = order[s * cfg.batch:(s + 1) * cfg.batch]
+            x = torch.from_numpy(np.ascontiguousarray(photometric(rng, X[idx]).transpose(0, 3, 1, 2)))
+            loss, lp = refine_loss(model(x), torch.from_numpy(L[idx]), torch.from_numpy(R[idx]))
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            if sched.last_epoch + 1 < sched.total_steps:
+                sched.step()
+            losses.append(float(loss.detach()))
+            if tqdm and progress:
+                bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
+        val = evaluate(refine_all(model, v_imgs, v_props, cfg), v_boxes, v_centres, cfg.score_threshold,
+                       ignore=v_ignores)
+        rec = {"epoch": epoch, "loss": float(np.mean(losses)), "crops": int(len(X)), "lips": int(L.sum()),
+               "seconds": time.time() - t0, **val}
+        history.append(rec)
+        log(f"epoch {epoch:3d}  loss {rec['loss']:.4f}  crops {len(X)}  val AP50 {val['ap50']:.4f}  "
+            f"P {val['precision']:.4f}  R {val['recall']:.4f}  centre err p50 {val['center_error_px_p50']:.3f} px  "
+            f"({rec['seconds']:.0f} s)")
+        state = {"model": model.state_dict(), "width": cfg.width, "config": asdict(cfg), "epoch": epoch, "val": val,
+                 "frame_size": size, "kind": "refiner", "detector": os.path.basename(detector),
+                 "stage1_val": base}
+        torch.save(state, os.path.join(out_dir, "refiner_last.pt"))
+        with open(os.path.join(out_dir, "refiner_history.json"), "w") as f:
+            json.dump(history, f, indent=1)
+    return dict(val, epoch=cfg.epochs)
+
+
+def load_refiner(path: str):
+    from .refine import RefineNet
+
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    if state.get("kind") != "refiner":
+        raise ValueError(f"{path} holds no refiner weights")
+    model = RefineNet(state.get("width", 12))
     model.load_state_dict(state["model"])
     model.eval()
     return model, state

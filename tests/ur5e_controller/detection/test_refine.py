@@ -1,0 +1,128 @@
+"""The detector's second stage: crops, their targets and the refined detections they map back to."""
+import numpy as np
+import pytest
+import torch
+from image_helpers import disc_centre as _disc_centre
+from image_helpers import scene as _scene
+
+from ur5e_controller.detection import refine
+from ur5e_controller.detection.model import Detections
+from ur5e_controller.detection.refine import CROP, RefineNet, Refiner, apply, crop_matrix, crop_sides, targets
+
+
+def test_the_network_gives_seven_numbers_per_crop():
+    out = RefineNet(8)(torch.zeros(5, 3, CROP, CROP))
+    assert out.shape == (5, refine.OUTPUTS)
+
+
+@pytest.mark.parametrize("turns,flip", [(0, False), (1, False), (2, True), (3, True)])
+def test_targets_point_at_the_lip_in_the_crop_whatever_its_turn(turns, flip):
+    img, boxes, centres = _scene()
+    lip, box = centres[1], boxes[1]                       # (100.25, 70.75), 8 px across
+    c, side = lip + (2.5, -1.5), 20.0                     # a proposal off the lip
+    M = crop_matrix(c[0], c[1], side, turns, flip)
+    crop = refine.extract(img, [c], [side], [M])[0].astype(float)
+    t = targets(M, side, lip, box)
+    m = (CROP - 1) / 2
+    found = _disc_centre(crop, m + t[:2] * CROP, r=12)
+    assert np.hypot(*(found - (m + t[:2] * CROP))) < 0.3, f"target {m + t[:2] * CROP}, disc at {found}"
+    width = (t[4] - t[2]) * side, (t[5] - t[3]) * side    # box edges, back in frame pixels
+    assert np.allclose(width, 8.0, atol=1e-6)
+
+
+def test_a_perfect_refiner_gives_back_the_true_centre_and_box():
+    img, boxes, centres = _scene()
+    props = Detections(centres + [[1.7, -2.2], [-3.0, 0.4], [0.5, 2.5]], boxes + 1.0, np.array([0.9, 0.2, 0.05]))
+
+    def perfect(x):  # what a refiner trained to perfection answers, from the crops' own geometry
+        cs, sides = props.centres, crop_sides(props.boxes)
+        return np.stack([np.concatenate([[8.0], targets(crop_matrix(*c, s), s, lip, b)])
+                         for c, s, lip, b in zip(cs, sides, centres, boxes)])
+
+    out = Refiner(perfect, passes=1).refine(img, props, 0.3)
+    order = np.argsort(out.centres[:, 0])
+    assert len(out) == 3
+    assert np.allclose(out.centres[order], centres[np.argsort(centres[:, 0])], atol=1e-9)
+    assert np.allclose(out.boxes[order], boxes[np.argsort(centres[:, 0])], atol=1e-9)
+
+
+def test_the_refiner_drops_what_it_scores_low_and_merges_duplicates():
+    img, boxes, centres = _scene()
+    # two proposals on the first lip, one on background
+    props = Detections(np.array([centres[0] + 1.0, centres[0] - 1.5, [140.0, 20.0]]),
+                       np.array([boxes[0], boxes[0], [136.0, 16.0, 145.0, 25.0]]), np.array([0.8, 0.6, 0.5]))
+
+    def run(x):
+        cs, sides = props.centres, crop_sides(props.boxes)
+        rows = [np.concatenate([[4.0], targets(crop_matrix(*c, s), s, centres[0], boxes[0])])
+                for c, s in zip(cs[:2], sides[:2])]
+        rows.append(np.r_[-4.0, np.zeros(6)])
+        return np.stack(rows)
+
+    out = Refiner(run, passes=1).refine(img, props, 0.3)
+    assert len(out) == 1 and np.allclose(out.centres[0], centres[0])
+
+
+def _measuring_refiner(x):
+    """A refiner that measures: the centroid and size of the disc in each crop (none: no lip)."""
+    out = np.zeros((len(x), refine.OUTPUTS))
+    m = (CROP - 1) / 2
+    for i, crop in enumerate(x.transpose(0, 2, 3, 1)):
+        border = np.concatenate([crop[0], crop[-1], crop[:, 0], crop[:, -1]])
+        diff = np.abs(crop - np.median(border, 0)).sum(2)
+        if diff.max() < 0.2:
+            out[i, 0] = -4.0
+            continue
+        mask = diff > 0.5 * diff.max()
+        yy, xx = np.nonzero(mask)
+        t = (np.array([xx.mean(), yy.mean()]) - m) / CROP
+        r = np.sqrt(mask.sum() / np.pi) / CROP
+        out[i] = [4.0, *t, *(t - r), *(t + r)]
+    return out
+
+
+def test_a_second_pass_centred_on_what_the_first_found_measures_better():
+    img, boxes, centres = _scene()
+    lip = centres[1]
+    # 9 px off an 8 px lip: the first crop (20 px) cuts the disc, and its centroid is pulled in
+    props = Detections(np.array([lip + (9.0, 0.0), [140.0, 20.0]]),
+                       np.array([boxes[1] + (9.0, 0.0, 9.0, 0.0), [136.0, 16.0, 145.0, 25.0]]), np.array([0.6, 0.5]))
+    one = Refiner(_measuring_refiner, passes=1).refine(img, props, 0.3)
+    two = Refiner(_measuring_refiner, passes=2).refine(img, props, 0.3)
+    assert len(one) == len(two) == 1, "the background proposal was not dropped"
+    e1, e2 = np.hypot(*(one.centres[0] - lip)), np.hypot(*(two.centres[0] - lip))
+    assert e1 > 0.5 and e2 < 0.25, f"first pass {e1:.2f} px off, second {e2:.2f} px"
+    assert two.scores[0] == pytest.approx(1 / (1 + np.exp(-4.0)))  # the mean of two passes at 0.982
+
+
+def test_apply_clips_boxes_to_the_image():
+    c, b, s = apply(np.r_[0.0, 0.0, 0.0, -0.5, -0.5, 0.5, 0.5][None], np.array([[2.0, 3.0]]), np.array([20.0]),
+                    image_size=(160, 120))
+    assert b[0, 0] == 0.0 and b[0, 1] == 0.0 and s[0] == pytest.approx(0.5)
+
+
+def test_training_crops_label_lips_and_keep_away_from_them():
+    img, boxes, centres = _scene()                        # three lips 8 px across
+    rng = np.random.default_rng(0)
+    props = (np.array([centres[2] + 0.5, [20.0, 100.0], centres[0] + (7.0, 0.0)]),
+             np.array([boxes[2], [16.0, 96.0, 25.0, 105.0], boxes[0] + (7.0, 0.0, 7.0, 0.0)]))
+    crops, labels, regs = refine.sample_crops(rng, img, boxes, centres, np.zeros((0, 4)), props)
+    assert crops.shape[1:] == (CROP, CROP, 3) and len(crops) == len(labels) == len(regs)
+    # two jittered crops per lip and the proposal on the third; the one 0.875 of a lip off is not used
+    assert labels.sum() == 2 * 3 + 1, labels
+    assert (labels == 0).sum() >= 2, "no background crops"
+    m = (CROP - 1) / 2
+    for crop, lab, reg in zip(crops, labels, regs):
+        if lab:  # the target is on the disc, within POSITIVE lip sizes of the crop's centre
+            assert np.hypot(*reg[:2]) <= refine.POSITIVE / (refine.CONTEXT * np.exp(-0.35)) + 1e-9
+            found = _disc_centre(crop.astype(float), m + reg[:2] * CROP, r=10)
+            assert np.hypot(*(found - (m + reg[:2] * CROP))) < 0.6
+        else:  # background: no lip at the centre, no target
+            assert np.abs(crop[15:17, 15:17].astype(float) - 90).max() < 30
+            assert not reg.any()
+
+
+def test_photometric_augmentation_keeps_the_shape_and_range():
+    x = refine.photometric(np.random.default_rng(1), np.random.default_rng(2).integers(0, 255, (9, CROP, CROP, 3),
+                                                                                         dtype=np.uint8))
+    assert x.shape == (9, CROP, CROP, 3) and x.dtype == np.float32 and 0 <= x.min() and x.max() <= 1
