@@ -301,9 +301,9 @@ def train_refiner(root: str, out_dir: str, detector: str, cfg: RefinerConfig, lo
     """Train the refiner on crops of <root>/images/train around lips, stage-1 proposals of the
     `detector` weights and background; validate the two stages together on <root>/images/val
     each epoch. Writes out_dir/refiner_last.pt (after every epoch) and refiner_history.json. The
-    last epoch is the one kept: the one-cycle schedule ends there at its lowest rate, and the
-    validation split, drawn like the training split, has no lips left to tell epochs apart by
-    (AP50 0.99 from the third epoch on). Returns its validation metrics."""
+    last epoch is the one kept: the one-cycle schedule is near its lowest rate there, and the
+    validation split, drawn like the training split, has too few lips left to tell epochs apart
+    by (in the shipped run, AP50 0.99 from the third epoch on). Returns its validation metrics."""
     from .refine import RefineNet, photometric, sample_crops
     from .refine import loss_fn as refine_loss
 
@@ -347,7 +347,7 @@ def train_refiner(root: str, out_dir: str, detector: str, cfg: RefinerConfig, lo
         for s in bar:
             idx = order[s * cfg.batch:(s + 1) * cfg.batch]
             x = torch.from_numpy(np.ascontiguousarray(photometric(rng, X[idx]).transpose(0, 3, 1, 2)))
-            loss, lp = refine_loss(model(x), torch.from_numpy(L[idx]), torch.from_numpy(R[idx]))
+            loss, _ = refine_loss(model(x), torch.from_numpy(L[idx]), torch.from_numpy(R[idx]))
             opt.zero_grad()
             loss.backward()
             opt.step()
