@@ -22,7 +22,7 @@ def test_targets_point_at_the_lip_in_the_crop_whatever_its_turn(turns, flip):
     c, side = lip + (2.5, -1.5), 20.0                     # a proposal off the lip
     M = crop_matrix(c[0], c[1], side, turns, flip)
     crop = refine.extract(img, [c], [side], [M])[0].astype(float)
-    t = targets(M, side, lip, box)
+    t = targets(M, lip, box)
     m = (CROP - 1) / 2
     found = _disc_centre(crop, m + t[:2] * CROP, r=12)
     assert np.hypot(*(found - (m + t[:2] * CROP))) < 0.3, f"target {m + t[:2] * CROP}, disc at {found}"
@@ -36,7 +36,7 @@ def test_a_perfect_refiner_gives_back_the_true_centre_and_box():
 
     def perfect(x):  # what a refiner trained to perfection answers, from the crops' own geometry
         cs, sides = props.centres, crop_sides(props.boxes)
-        return np.stack([np.concatenate([[8.0], targets(crop_matrix(*c, s), s, lip, b)])
+        return np.stack([np.concatenate([[8.0], targets(crop_matrix(*c, s), lip, b)])
                          for c, s, lip, b in zip(cs, sides, centres, boxes)])
 
     out = Refiner(perfect, passes=1).refine(img, props, 0.3)
@@ -54,7 +54,7 @@ def test_the_refiner_drops_what_it_scores_low_and_merges_duplicates():
 
     def run(x):
         cs, sides = props.centres, crop_sides(props.boxes)
-        rows = [np.concatenate([[4.0], targets(crop_matrix(*c, s), s, centres[0], boxes[0])])
+        rows = [np.concatenate([[4.0], targets(crop_matrix(*c, s), centres[0], boxes[0])])
                 for c, s in zip(cs[:2], sides[:2])]
         rows.append(np.r_[-4.0, np.zeros(6)])
         return np.stack(rows)

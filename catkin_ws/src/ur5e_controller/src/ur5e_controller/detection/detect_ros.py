@@ -40,7 +40,7 @@ class DetectionNode:
             rospy.Subscriber(g("image_topic", "ur5e/camera/image_raw"), Image, self._on_image, queue_size=1,
                              buff_size=2 ** 24)
         rospy.loginfo("object_detect: %s backend ready (%s)", self.backend,
-                      "with the refiner" if getattr(self.detector, "refiner", None) else "one stage")
+                      "with the refiner" if self.detector.refiner else "one stage")
 
     def _detect(self, msg):
         rgb = image_to_rgb(msg, self.bridge)

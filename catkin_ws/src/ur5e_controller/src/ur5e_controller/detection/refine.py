@@ -154,7 +154,7 @@ def torch_runner(model: RefineNet):
 
 
 # ------------------------------------------------------------------------ training samples
-def targets(M: np.ndarray, side: float, centre: np.ndarray, box: np.ndarray) -> np.ndarray:
+def targets(M: np.ndarray, centre: np.ndarray, box: np.ndarray) -> np.ndarray:
     """Regression targets (6,) for a crop made with matrix M: the true centre's offset and the
     box edges (of the box turned with the crop), in crop sides."""
     m = (CROP - 1) / 2.0
@@ -245,7 +245,7 @@ def sample_crops(rng: np.random.Generator, rgb: np.ndarray, boxes: np.ndarray, c
                                   borderValue=0)
         labels[i] = lab
         if j >= 0:
-            regs[i] = targets(M, side, centres[j], boxes[j])
+            regs[i] = targets(M, centres[j], boxes[j])
     return crops, labels, regs
 
 

@@ -262,18 +262,14 @@ def load_model(path: str) -> Tuple[LipNet, dict]:
 
 # ------------------------------------------------------------------------ the refiner (stage 2)
 @dataclass
-class RefinerConfig:
+class RefinerConfig(TrainConfig):
+    """TrainConfig's fields (batch in crops) with the refiner's defaults, and its proposals."""
+
     epochs: int = 14
     batch: int = 256
-    lr: float = 3e-3
-    weight_decay: float = 1e-4
     width: int = 12
-    seed: int = 0
-    threads: int = 2
-    max_images: int = 0
     proposal_threshold: float = PROPOSAL_THRESHOLD
     max_proposals: int = MAX_PROPOSALS
-    score_threshold: float = 0.3
 
 
 def propose(model, full_imgs, threshold: float, frame_size) -> list:
@@ -316,8 +312,11 @@ def train_refiner(root: str, out_dir: str, detector: str, cfg: RefinerConfig, lo
     stage1, _ = load_model(detector)
     # the proposals the refiner will see: the best max_proposals (decode gives them best first)
     props = [_top(p, cfg.max_proposals) for p in propose(stage1, imgs, cfg.proposal_threshold, size)]
-    v_props = [_top(p, cfg.max_proposals) for p in propose(stage1, v_imgs, cfg.proposal_threshold, size)]
-    base = evaluate(propose(stage1, v_imgs, 0.05, size), v_boxes, v_centres, cfg.score_threshold, ignore=v_ignores)
+    v_all = propose(stage1, v_imgs, cfg.proposal_threshold, size)
+    v_props = [_top(p, cfg.max_proposals) for p in v_all]
+    # stage 1 alone, scored as the bench scores it (down to 0.05; greedy NMS keeps the same boxes)
+    v_one = [Detections(p.centres[p.scores >= 0.05], p.boxes[p.scores >= 0.05], p.scores[p.scores >= 0.05]) for p in v_all]
+    base = evaluate(v_one, v_boxes, v_centres, cfg.score_threshold, ignore=v_ignores)
     log(f"refiner: train {len(imgs)} images, {sum(len(p) for p in props)} stage-1 proposals; stage 1 alone on val: "
         f"AP50 {base['ap50']:.4f}, centre err p50 {base['center_error_px_p50']:.3f} px")
     model = RefineNet(cfg.width)
