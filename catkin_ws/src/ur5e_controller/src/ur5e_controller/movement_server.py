@@ -201,23 +201,34 @@ class MovementServer:
             return None
 
     def settled_joints(self, timeout: float = 2.0, tol: float = 2e-4, span: float = 0.05) -> np.ndarray:
-        """The arm's joints once it is at rest: two joint states `span` s of sim time apart within
-        `tol` rad (a trajectory starts at the measured position; after an aborted or blocked
-        motion the arm is still moving for a moment, and the arm controller refuses a start that
-        is not where the arm is). After `timeout` s of sim time, the newest joints."""
+        """The arm's joints once it is at rest: two joint states stamped `span` s of sim time
+        apart within `tol` rad (a trajectory starts at the measured position; after an aborted or
+        blocked motion the arm is still moving for a moment, and the arm controller refuses a
+        start that is not where the arm is). The states are compared by their own stamps: with
+        the simulator running fast, two reads `span` s of clock apart can be one message. After
+        `timeout` s of sim time, the newest joints."""
         end = rospy.get_time() + timeout
-        q_prev, t_prev = self.joints(), rospy.get_time()
         if self._arm_still():
-            return q_prev
+            return self.joints()
+        q_prev, t_prev = self._stamped_joints()
         while rospy.get_time() < end and not rospy.is_shutdown():
             time.sleep(self.poll)
-            if rospy.get_time() - t_prev < span:
+            q, t = self._stamped_joints()
+            if t - t_prev < span:
                 continue
-            q = self.joints()
             if np.max(np.abs(q - q_prev)) <= tol:
                 return q
-            q_prev, t_prev = q, rospy.get_time()
+            q_prev, t_prev = q, t
         return self.joints()
+
+    def _stamped_joints(self):
+        """(the arm's joints, their message's stamp in s) of the newest joint state."""
+        with self._js_lock:
+            m = self._js
+        try:
+            return cv.joint_positions(m, self.joint_names), m.header.stamp.to_sec()
+        except (KeyError, AttributeError, TypeError):
+            raise Aborted("no joint state of the arm") from None
 
     def _arm_still(self, vel_tol: float = 0.002) -> bool:
         """Do the newest joint states give every arm joint a velocity below vel_tol rad/s?"""
