@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from ur5e_controller.detection.labels import lip_label, project, read_yolo, rim_points, write_yolo
+from ur5e_controller.detection.labels import fold_radius, lip_label, project, read_yolo, rim_points, write_yolo
 
 K = np.array([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]])
 D0 = np.zeros(5)
@@ -59,6 +59,22 @@ def test_distortion_moves_the_label_as_it_moves_the_image():
     a, b = lip_label(c, [0, 0, -1.0], 0.01, K, D0, 640, 480), lip_label(c, [0, 0, -1.0], 0.01, K, D, 640, 480)
     assert np.linalg.norm(np.subtract(a.center, b.center)) > 5.0  # barrel: towards the centre
     np.testing.assert_allclose(b.center, project(c[None], K, D)[0])
+
+
+def test_a_lip_past_the_lens_fold_gets_no_label_although_projectpoints_puts_it_in_the_image():
+    # a data set lens with strong barrel distortion: r (1 + k1 r^2 + k2 r^4) peaks and folds back
+    D = np.array([-0.148, -0.036, 0.0, 0.0, 0.0])
+    rf = fold_radius(D)
+    r = np.array([rf - 1e-3, rf + 1e-3])
+    rd = r * (1 + D[0] * r ** 2 + D[1] * r ** 4)
+    assert 1.0 < rf < 1.5 and rd[1] < rd[0]                      # it is where the model stops growing
+    far = np.array([1.8 * 0.5, 0.0, 0.5])                          # 61 degrees off the axis
+    uv = project(far[None], K, D)[0]
+    assert 0 <= uv[0] < 640 and 0 <= uv[1] < 480                 # cv2 folds it into the image ...
+    assert lip_label(far, [0, 0, -1.0], 0.01, K, D, 640, 480) is None   # ... but nothing sees it
+    assert lip_label(np.array([0.25, 0.0, 0.5]), [0, 0, -1.0], 0.01, K, D, 640, 480) is not None
+    # a lens that grows everywhere (no distortion; the station's true camera) has no fold
+    assert fold_radius(D0) == np.inf and fold_radius([-0.15, 0.06, 0.0006, -0.0004, 0.0]) == np.inf
 
 
 def test_a_tilted_lip_is_an_ellipse():

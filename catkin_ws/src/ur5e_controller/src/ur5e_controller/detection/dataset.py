@@ -326,13 +326,14 @@ class DatasetGenerator:
 
     def _partial_box(self, c, ax, radius, intr):
         """Clipped image box of the part of a lip's rim inside the image, or None."""
-        from .labels import project
+        from .labels import in_lens, project
 
         rim = rim_points(c, ax, radius)
         if np.any(rim[:, 2] <= 0.01):
             return None
         uv = project(rim, intr.K, intr.D)
         inside = (uv[:, 0] >= -0.5) & (uv[:, 0] <= self.width - 0.5) & (uv[:, 1] >= -0.5) & (uv[:, 1] <= self.height - 0.5)
+        inside &= in_lens(rim, intr.D)
         if not inside.any():
             return None
         lo, hi = uv[inside].min(axis=0) + 0.5, uv[inside].max(axis=0) + 0.5

@@ -6,11 +6,19 @@ included), clipped to the image, written in YOLO txt form `class x_center y_cent
 normalized by the image size. The lip's own centre (the point the station needs) is the
 projection of `c`; for a fully visible lip it lies within a small fraction of a pixel of the box
 centre.
+
+A lens with strong barrel distortion folds: past some angle off the axis the distortion model
+r (1 + k1 r^2 + k2 r^4 + k3 r^6) shrinks again, and cv2.projectPoints puts a point far outside
+the field of view back inside the image (a bottle behind the camera's shoulder "seen" at the
+image centre). No lens and no renderer shows it there, so points past the fold are out of view.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Iterable, List, Optional, Sequence, Tuple
+
+import math
 
 import cv2
 import numpy as np
@@ -50,6 +58,32 @@ def rim_points(center: np.ndarray, axis: np.ndarray, radius: float, n: int = 48)
     return np.asarray(center, float) + radius * (np.outer(np.cos(t), a) + np.outer(np.sin(t), b))
 
 
+def fold_radius(D) -> float:
+    """The normalised radius r = |(x, y)| / z up to which the radial distortion r (1 + k1 r^2 +
+    k2 r^4 + k3 r^6) of plumb_bob coefficients D still grows; inf if it grows everywhere (up to
+    r = 10, 84 degrees off the axis)."""
+    d = [float(x) for x in np.asarray(D, float).reshape(-1)] + [0.0] * 5
+    return _fold_radius(d[0], d[1], d[4])
+
+
+@lru_cache(maxsize=64)
+def _fold_radius(k1: float, k2: float, k3: float) -> float:
+    r = np.linspace(0.0, 10.0, 20001)[1:]
+    r2 = r * r
+    slope = 1.0 + r2 * (3.0 * k1 + r2 * (5.0 * k2 + r2 * 7.0 * k3))
+    bad = np.nonzero(slope <= 0.0)[0]
+    return float(r[bad[0]]) if len(bad) else math.inf
+
+
+def in_lens(points_cam: np.ndarray, D) -> np.ndarray:
+    """(N,) bool: optical-frame points in front of the camera and inside the distortion's fold."""
+    pts = np.asarray(points_cam, float).reshape(-1, 3)
+    front = pts[:, 2] > 1e-9
+    r = np.full(len(pts), np.inf)
+    r[front] = np.hypot(pts[front, 0], pts[front, 1]) / pts[front, 2]
+    return front & (r < fold_radius(D))
+
+
 def project(points_cam: np.ndarray, K: np.ndarray, D: np.ndarray) -> np.ndarray:
     """Pixels (N, 2) of optical-frame points (N, 3) (all must be in front of the camera)."""
     pts = np.asarray(points_cam, float).reshape(-1, 3)
@@ -61,7 +95,8 @@ def lip_label(center_cam: np.ndarray, axis_cam: np.ndarray, radius: float, K: np
               width: int, height: int, occluded: Optional[np.ndarray] = None,
               min_visible: float = 0.5) -> Optional[LipLabel]:
     """The label of one lip, or None if it is behind the camera, its centre is outside the
-    image or occluded, or less than `min_visible` of its rim is visible.
+    image (or past the lens's fold, see the module doc) or occluded, or less than `min_visible`
+    of its rim is visible.
 
     Args:
         center_cam, axis_cam: lip centre (3,) and axis (3,) in the optical frame (m).
@@ -74,6 +109,7 @@ def lip_label(center_cam: np.ndarray, axis_cam: np.ndarray, radius: float, K: np
         return None
     uv = project(pts, K, D)
     inside = (uv[:, 0] >= -0.5) & (uv[:, 0] <= width - 0.5) & (uv[:, 1] >= -0.5) & (uv[:, 1] <= height - 0.5)
+    inside &= in_lens(pts, D)
     seen = inside if occluded is None else inside & ~np.asarray(occluded, bool)
     if not seen[-1]:
         return None
