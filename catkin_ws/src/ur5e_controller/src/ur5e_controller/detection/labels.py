@@ -14,11 +14,10 @@ image centre). No lens and no renderer shows it there, so points past the fold a
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Iterable, List, Optional, Sequence, Tuple
-
-import math
 
 import cv2
 import numpy as np
