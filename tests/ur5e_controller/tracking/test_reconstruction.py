@@ -145,3 +145,21 @@ def test_the_heights_scheme_matches_the_station():
     assert hs.lip_plane_z("base_link") == pytest.approx(0.25) and hs.lip_plane_z("base") == pytest.approx(0.25)
     with pytest.raises(ValueError):
         hs.lip_plane_z("camera_link")
+
+
+def test_camera_model_rejects_a_point_past_the_lens_fold_that_projects_into_the_image():
+    # a data set lens: r (1 + k1 r^2 + k2 r^4) peaks at r = 1.195, 50 degrees off the axis
+    K = np.array([[483.4, 0, 319.5], [0, 483.4, 239.5], [0, 0, 1]])
+    cam = CameraModel(640, 480, K, np.array([-0.148, -0.036, 0.0, 0.0, 0.0]))
+    assert R.fold_radius(cam.D) == pytest.approx(1.195, abs=1e-3)
+    T = np.eye(4)
+    r, a = 1.4, math.atan2(240.0, 320.0)      # past the fold, towards the image's corner
+    far = np.array([[r * math.cos(a), r * math.sin(a), 1.0]])
+    uv, front = cam.project(far, T)
+    assert front[0] and cam.in_image(uv)[0], uv   # cv2 folds it into the image ...
+    assert not cam.in_view(far, T)[0]              # ... but the camera does not see it
+    near = np.array([[0.9 * math.cos(a), 0.9 * math.sin(a), 1.0]])
+    assert cam.in_view(near, T)[0]
+    # the rational models are not analysed (no fold assumed), nor is a lens that keeps growing
+    assert R.fold_radius(np.r_[cam.D, 0.0, 0.0, 0.0]) == math.inf
+    assert R.fold_radius([-0.15, 0.06, 0.0006, -0.0004, 0.0]) == math.inf

@@ -10,17 +10,18 @@ centre.
 A lens with strong barrel distortion folds: past some angle off the axis the distortion model
 r (1 + k1 r^2 + k2 r^4 + k3 r^6) shrinks again, and cv2.projectPoints puts a point far outside
 the field of view back inside the image (a bottle behind the camera's shoulder "seen" at the
-image centre). No lens and no renderer shows it there, so points past the fold are out of view.
+image centre). No lens and no renderer shows it there, so points past the fold are out of view
+(tracking.reconstruction.fold_radius, which the station's camera model uses too).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Iterable, List, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
+
+from ..tracking.reconstruction import fold_radius
 
 LIP_CLASS = 0
 
@@ -55,23 +56,6 @@ def rim_points(center: np.ndarray, axis: np.ndarray, radius: float, n: int = 48)
     b = np.cross(axis, a)
     t = np.linspace(0, 2 * np.pi, n, endpoint=False)
     return np.asarray(center, float) + radius * (np.outer(np.cos(t), a) + np.outer(np.sin(t), b))
-
-
-def fold_radius(D) -> float:
-    """The normalised radius r = |(x, y)| / z up to which the radial distortion r (1 + k1 r^2 +
-    k2 r^4 + k3 r^6) of plumb_bob coefficients D still grows; inf if it grows everywhere (up to
-    r = 10, 84 degrees off the axis)."""
-    d = [float(x) for x in np.asarray(D, float).reshape(-1)] + [0.0] * 5
-    return _fold_radius(d[0], d[1], d[4])
-
-
-@lru_cache(maxsize=64)
-def _fold_radius(k1: float, k2: float, k3: float) -> float:
-    r = np.linspace(0.0, 10.0, 20001)[1:]
-    r2 = r * r
-    slope = 1.0 + r2 * (3.0 * k1 + r2 * (5.0 * k2 + r2 * 7.0 * k3))
-    bad = np.nonzero(slope <= 0.0)[0]
-    return float(r[bad[0]]) if len(bad) else math.inf
 
 
 def in_lens(points_cam: np.ndarray, D) -> np.ndarray:

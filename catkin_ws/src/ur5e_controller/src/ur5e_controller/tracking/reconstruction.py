@@ -19,7 +19,9 @@ sensor_msgs/CameraInfo use.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Optional
 
 import cv2
@@ -66,6 +68,28 @@ def _check_K(K) -> np.ndarray:
     if K.shape != (3, 3) or not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
         raise ValueError(f"K must be a finite 3x3 camera matrix with fx, fy > 0, got {K.tolist()}")
     return K
+
+
+def fold_radius(D) -> float:
+    """The normalised radius r = |(x, y)| / z up to which plumb_bob's radial distortion
+    r (1 + k1 r^2 + k2 r^4 + k3 r^6) still grows. Past it the model folds back: cv2.projectPoints
+    puts a point far off the axis inside the image, where no lens shows it. inf if it grows
+    everywhere up to r = 10 (84 degrees off the axis), and for the rational models (8 or more
+    coefficients), which this does not analyse."""
+    d = np.asarray(D, float).reshape(-1)
+    if d.size > 5:
+        return math.inf
+    d = np.concatenate([d, np.zeros(5 - d.size)])
+    return _fold_radius(float(d[0]), float(d[1]), float(d[4]))
+
+
+@lru_cache(maxsize=64)
+def _fold_radius(k1: float, k2: float, k3: float) -> float:
+    r = np.linspace(0.0, 10.0, 20001)[1:]
+    r2 = r * r
+    slope = 1.0 + r2 * (3.0 * k1 + r2 * (5.0 * k2 + r2 * 7.0 * k3))
+    bad = np.nonzero(slope <= 0.0)[0]
+    return float(r[bad[0]]) if len(bad) else math.inf
 
 
 def _check_D(D) -> np.ndarray:
@@ -203,7 +227,7 @@ class CameraModel:
         if self.width <= 0 or self.height <= 0:
             raise ValueError(f"image size must be positive, got {self.width}x{self.height}")
         self._distorted = bool(self.D.size and np.any(self.D))
-        self._rmax = 1.5 * self._corner_radius() if self._distorted else np.inf
+        self._rmax = min(1.5 * self._corner_radius(), fold_radius(self.D)) if self._distorted else np.inf
 
     @classmethod
     def from_calibration_dict(cls, data: dict) -> "CameraModel":
@@ -254,8 +278,8 @@ class CameraModel:
     def in_view(self, points, T_frame_cam, margin: float = 0.0, max_distortion_radius: Optional[float] = None) -> np.ndarray:
         """(N,) bool: points (output frame) the camera sees: in front of it and projecting into
         the image. For a strongly distorted lens, far-off-axis points can fold back into the
-        image; `max_distortion_radius` (normalised radius, default 1.5 x the image corners')
-        rejects them."""
+        image; `max_distortion_radius` (normalised radius, default 1.5 x the image corners', or
+        the lens's fold_radius if that is less) rejects them."""
         T = _check_pose(T_frame_cam)
         P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         uv, front = self.project(P, T)
