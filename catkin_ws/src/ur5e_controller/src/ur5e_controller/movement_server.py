@@ -191,13 +191,11 @@ class MovementServer:
             time.sleep(0.05)
 
     def joints(self, required=True) -> Optional[np.ndarray]:
-        with self._js_lock:
-            m = self._js
         try:
-            return cv.joint_positions(m, self.joint_names)
-        except (KeyError, AttributeError, TypeError):
+            return self._stamped_joints()[0]
+        except Aborted:
             if required:
-                raise Aborted("no joint state of the arm") from None
+                raise
             return None
 
     def settled_joints(self, timeout: float = 2.0, tol: float = 2e-4, span: float = 0.05) -> np.ndarray:
