@@ -4,7 +4,18 @@ import pytest
 import torch
 
 from ur5e_controller.detection.metrics import average_precision, evaluate
-from ur5e_controller.detection.model import STRIDE, Detections, LipNet, box_iou, decode, encode_targets, loss_fn, nms, preprocess
+from ur5e_controller.detection.model import (
+    STRIDE,
+    Detections,
+    LipNet,
+    box_iou,
+    decode,
+    encode_targets,
+    loss_fn,
+    nms,
+    preprocess,
+    secondary,
+)
 
 
 def test_output_shape_is_one_cell_per_8_input_pixels():
@@ -70,3 +81,27 @@ def test_metrics():
     m = evaluate([half], gt_b, gt_c)
     assert m["recall"] == 0.5 and m["precision"] == 0.5 and m["ap50"] == pytest.approx(0.5)
     assert average_precision([], 3) == 0.0
+
+
+def test_secondary_cells_are_the_cells_above_threshold_that_decode_passes_over():
+    out = np.full((5, 30, 40), -20.0, np.float32)
+    out[1:3] = 0.0       # offsets at the cell centre
+    out[3:5] = 2.0       # boxes e^2 input px
+    out[0, 10, 10] = 3.0    # a peak
+    out[0, 10, 11] = 1.0    # beside it: no peak (score 0.73)
+    out[0, 11, 10] = 0.5    # beside it: no peak (score 0.62)
+    out[0, 10, 9] = -4.0    # beside it, below the threshold (0.018)
+    out[0, 20, 5] = -1.0    # a peak of its own (0.27)
+    peaks = decode(out, score_threshold=0.05)
+    cells = secondary(out, 0.05, image_size=(640, 480))
+    assert len(peaks) == 2 and len(cells) == 2
+    np.testing.assert_allclose(cells.scores, 1 / (1 + np.exp(-np.array([1.0, 0.5]))), rtol=1e-6)  # best first
+    # each cell is mapped to the frame as decode maps a peak
+    alone = np.full_like(out, -20.0)
+    alone[1:] = out[1:]
+    alone[0, 10, 11] = 1.0
+    d = decode(alone, score_threshold=0.05)
+    np.testing.assert_allclose(cells.centres[0], d.centres[0])
+    np.testing.assert_allclose(cells.boxes[0], d.boxes[0])
+    assert np.allclose(cells.centres[0], [16 * 11.5 - 0.5, 16 * 10.5 - 0.5])  # the cell's centre, full frame
+    assert len(secondary(out, 0.7)) == 1 and len(secondary(out, 0.05, max_cells=1)) == 1

@@ -126,3 +126,57 @@ def test_photometric_augmentation_keeps_the_shape_and_range():
     x = refine.photometric(np.random.default_rng(1), np.random.default_rng(2).integers(0, 255, (9, CROP, CROP, 3),
                                                                                          dtype=np.uint8))
     assert x.shape == (9, CROP, CROP, 3) and x.dtype == np.float32 and 0 <= x.min() and x.max() <= 1
+
+
+def _centre_only_refiner(calls):
+    """The measuring refiner, but a lip only when it is near the crop's centre (as the trained
+    one answers a crop on a bottle's neck with no lip); counts the crops it is given."""
+    def run(x):
+        calls.append(len(x))
+        out = _measuring_refiner(x)
+        off = np.hypot(out[:, 1], out[:, 2])
+        out[off > 0.25, 0] = -4.0
+        return out
+    return run
+
+
+def test_the_second_look_finds_a_lip_whose_cell_was_no_peak():
+    img, boxes, centres = _scene()
+    lip = centres[1]
+    # stage 1's peak sat 10 px beside the lip (on the neck); the lip's own cell was no peak
+    peak = Detections(np.array([lip + (10.0, 0.0)]), np.array([boxes[1] + (10.0, 0.0, 10.0, 0.0)]), np.array([0.6]))
+    cells = Detections(np.array([lip + (1.0, -0.5), [20.0, 100.0]]),
+                       np.array([boxes[1] + (1.0, -0.5, 1.0, -0.5), [16.0, 96.0, 25.0, 105.0]]), np.array([0.3, 0.2]))
+    without = Refiner(_centre_only_refiner([]), passes=2, second_look=0).refine(img, peak, 0.3, cells)
+    assert len(without) == 0, "the neck crop alone should find nothing"
+    found = Refiner(_centre_only_refiner([]), passes=2).refine(img, peak, 0.3, cells)
+    assert len(found) == 1, f"the second look found {len(found)} lips, not the one beside the peak"
+    assert np.hypot(*(found.centres[0] - lip)) < 0.25, found.centres
+    assert found.scores[0] == pytest.approx(1 / (1 + np.exp(-4.0))), "scored over its own passes only"
+
+
+def test_the_second_look_skips_cells_a_confident_detection_explains_and_keeps_to_its_budget():
+    img, boxes, centres = _scene()
+    lip = centres[1]
+    peak = Detections(np.array([lip]), np.array([boxes[1]]), np.array([0.9]))
+    # two cells beside the found lip (explained by it), then three on background, best first
+    near = [lip + (2.0, 0.0), lip + (-3.0, 2.0)]
+    far = [[20.0, 100.0], [140.0, 20.0], [20.0, 20.0]]
+    c = np.array(near + far)
+    cells = Detections(c, np.concatenate([c - 4.5, c + 4.5], 1), np.array([0.5, 0.4, 0.3, 0.2, 0.1]))
+    calls = []
+    out = Refiner(_centre_only_refiner(calls), passes=1, second_look=2).refine(img, peak, 0.3, cells)
+    assert calls == [1, 2], f"crops per call {calls}: the peak, then the best two unexplained cells"
+    assert len(out) == 1 and np.hypot(*(out.centres[0] - lip)) < 0.25
+    # with no confident first-pass detection, the cells beside the lip are read too
+    calls = []
+    weak = Detections(np.array([[140.0, 100.0]]), np.array([[136.0, 96.0, 145.0, 105.0]]), np.array([0.9]))
+    out = Refiner(_centre_only_refiner(calls), passes=1, second_look=2).refine(img, weak, 0.3, cells)
+    assert calls == [1, 2] and len(out) == 1 and np.hypot(*(out.centres[0] - lip)) < 0.5, out.centres
+
+
+def test_extract_without_matrices_crops_as_crop_matrix_does():
+    img, _, _ = _scene()
+    centres, sides = np.array([[40.3, 30.6], [5.0, 110.0]]), np.array([20.0, 37.5])
+    mats = [crop_matrix(*c, s) for c, s in zip(centres, sides)]
+    np.testing.assert_array_equal(refine.extract(img, centres, sides), refine.extract(img, centres, sides, mats))

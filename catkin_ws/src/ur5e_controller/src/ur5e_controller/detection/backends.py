@@ -6,7 +6,8 @@
                `ultralytics` package is installed (it is not a dependency of the station)
 The torch and onnx backends run two stages: LipNet's proposals (down to a score of
 refine.PROPOSAL_THRESHOLD, the best refine.MAX_PROPOSALS), then the refiner (refine.py) on a
-full-resolution crop of each, in the same backend (lip_refiner.pt / lip_refiner.onnx).
+full-resolution crop of each, and on the secondary cells that no confident detection explains
+(its second look), in the same backend (lip_refiner.pt / lip_refiner.onnx).
 `refiner="none"` runs LipNet alone.
 Each runs on a set number of CPU threads (1 by default: the station has other work for the rest).
 """
@@ -18,8 +19,8 @@ from typing import Optional
 
 import numpy as np
 
-from .model import DOWNSCALE, Detections, decode, preprocess
-from .refine import MAX_PROPOSALS, PROPOSAL_THRESHOLD, Refiner
+from .model import DOWNSCALE, Detections, decode, preprocess, secondary
+from .refine import MAX_PROPOSALS, PROPOSAL_THRESHOLD, SECOND_LOOK_THRESHOLD, Refiner
 
 PKG_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
 DEFAULT_WEIGHTS = os.path.join(PKG_DIR, "models", "lip_detector.pt")
@@ -43,6 +44,12 @@ def _onnx_session(path: str, threads: int):
     return ort.InferenceSession(path, so, providers=["CPUExecutionProvider"])
 
 
+def _in_frame(d: Detections, size) -> Detections:
+    """The detections whose centre is in the frame, not in the input's padding."""
+    keep = (d.centres[:, 0] < size[0]) & (d.centres[:, 1] < size[1])
+    return Detections(d.centres[keep], d.boxes[keep], d.scores[keep])
+
+
 class _Base:
     def __init__(self, score_threshold: float, iou_threshold: float):
         self.score_threshold, self.iou_threshold = score_threshold, iou_threshold
@@ -56,11 +63,11 @@ class _Base:
         t0 = time.perf_counter()
         out = self._run(preprocess(rgb))
         threshold = min(self.score_threshold, PROPOSAL_THRESHOLD) if self.refiner else self.score_threshold
-        dets = decode(out, threshold, self.iou_threshold, DOWNSCALE, image_size=(rgb.shape[1], rgb.shape[0]))
-        keep = (dets.centres[:, 0] < rgb.shape[1]) & (dets.centres[:, 1] < rgb.shape[0])  # not in the padding
-        dets = Detections(dets.centres[keep], dets.boxes[keep], dets.scores[keep])
+        size = (rgb.shape[1], rgb.shape[0])
+        dets = _in_frame(decode(out, threshold, self.iou_threshold, DOWNSCALE, image_size=size), size)
         if self.refiner:
-            dets = self.refiner.refine(rgb, dets, self.score_threshold)
+            more = _in_frame(secondary(out, SECOND_LOOK_THRESHOLD, DOWNSCALE, image_size=size), size)
+            dets = self.refiner.refine(rgb, dets, self.score_threshold, more)
         self.last_latency = time.perf_counter() - t0
         return dets
 

@@ -138,16 +138,10 @@ def _maxpool3(a: np.ndarray) -> np.ndarray:
     return out
 
 
-def decode(out: np.ndarray, score_threshold: float = 0.3, iou_threshold: float = 0.5, scale: float = DOWNSCALE,
-           max_detections: int = 100, image_size=None) -> Detections:
-    """Detections from one raw output (5, gh, gw) (numpy), mapped to the full frame by `scale`;
-    boxes clipped to image_size (w, h) when given (as the labels are)."""
-    logit = out[0]
-    peaks = (logit == _maxpool3(logit)) & (logit > math.log(score_threshold / (1 - score_threshold)))
-    iy, ix = np.nonzero(peaks)
-    if len(iy) == 0:
-        return Detections(np.zeros((0, 2)), np.zeros((0, 4)), np.zeros(0))
-    score = 1.0 / (1.0 + np.exp(-logit[iy, ix]))
+def _cells(out: np.ndarray, iy: np.ndarray, ix: np.ndarray, scale: float, image_size) -> Detections:
+    """Detections of the grid cells (iy, ix) of one raw output (5, gh, gw), mapped to the full
+    frame by `scale`, in the order given; boxes clipped to image_size (w, h) when given."""
+    score = 1.0 / (1.0 + np.exp(-out[0, iy, ix]))
     off = 1.0 / (1.0 + np.exp(-out[1:3, iy, ix]))
     u_in = (ix + off[0]) * STRIDE - 0.5
     v_in = (iy + off[1]) * STRIDE - 0.5
@@ -159,8 +153,36 @@ def decode(out: np.ndarray, score_threshold: float = 0.3, iou_threshold: float =
     if image_size is not None:
         boxes[:, [0, 2]] = np.clip(boxes[:, [0, 2]], 0.0, image_size[0])
         boxes[:, [1, 3]] = np.clip(boxes[:, [1, 3]], 0.0, image_size[1])
-    keep = nms(boxes, score, iou_threshold)[:max_detections]
-    return Detections(np.stack([u, v], 1)[keep], boxes[keep], score[keep])
+    return Detections(np.stack([u, v], 1).reshape(-1, 2), boxes.reshape(-1, 4), score)
+
+
+def _logit(p: float) -> float:
+    return math.log(p / (1 - p))
+
+
+def decode(out: np.ndarray, score_threshold: float = 0.3, iou_threshold: float = 0.5, scale: float = DOWNSCALE,
+           max_detections: int = 100, image_size=None) -> Detections:
+    """Detections from one raw output (5, gh, gw) (numpy), mapped to the full frame by `scale`;
+    boxes clipped to image_size (w, h) when given (as the labels are)."""
+    logit = out[0]
+    iy, ix = np.nonzero((logit == _maxpool3(logit)) & (logit > _logit(score_threshold)))
+    if len(iy) == 0:
+        return Detections(np.zeros((0, 2)), np.zeros((0, 4)), np.zeros(0))
+    d = _cells(out, iy, ix, scale, image_size)
+    keep = nms(d.boxes, d.scores, iou_threshold)[:max_detections]
+    return Detections(d.centres[keep], d.boxes[keep], d.scores[keep])
+
+
+def secondary(out: np.ndarray, score_threshold: float, scale: float = DOWNSCALE, max_cells: int = 64,
+              image_size=None) -> Detections:
+    """The cells that `decode` passes over: above score_threshold but not a 3x3 local maximum,
+    best first (at most max_cells), each as a detection of its own (centre, box, score), without
+    NMS. A lip beside a stronger peak (the bottle's neck, under light unlike the training's) is
+    one of these; the refiner's second look (refine.Refiner) reads them."""
+    logit = out[0]
+    iy, ix = np.nonzero((logit < _maxpool3(logit)) & (logit > _logit(score_threshold)))
+    order = np.argsort(-logit[iy, ix], kind="stable")[:max_cells]
+    return _cells(out, iy[order], ix[order], scale, image_size)
 
 
 def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:

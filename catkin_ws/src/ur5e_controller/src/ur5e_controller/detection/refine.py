@@ -18,7 +18,7 @@ pixel coordinates; c is the crop's centre. A centre offset t maps back as c + t 
 from __future__ import annotations
 
 import math
-from typing import Tuple
+from typing import Optional, Tuple
 
 import cv2
 import numpy as np
@@ -37,6 +37,10 @@ PROPOSAL_THRESHOLD = 0.02   # the stage-1 score a proposal needs
 MAX_PROPOSALS = 24          # proposals refined per frame, best first
 PASSES = 2                  # refiner passes (each later one around what the one before found)
 KEEP = 0.05                 # the score a detection needs to go on to the next pass and out
+SECOND_LOOK_THRESHOLD = 0.05  # the stage-1 score a secondary cell (not a peak) needs for a second look
+SECOND_LOOK_MAX = 8           # secondary cells refined per frame, best first
+CONFIDENT = 0.5               # a first-pass detection this sure explains the cells around it ...
+EXPLAINED = 0.75              # ... within this many of its sizes
 
 
 class RefineNet(nn.Module):
@@ -84,9 +88,14 @@ def extract(rgb: np.ndarray, centres: np.ndarray, sides: np.ndarray, mats=None) 
     """Crops (N, CROP, CROP, 3) uint8 of a full-frame image around centres (N, 2); outside the
     image is black (as the detector's padding)."""
     out = np.zeros((len(centres), CROP, CROP, 3), np.uint8)
-    for i, ((cx, cy), s) in enumerate(zip(centres, sides)):
-        M = crop_matrix(cx, cy, s) if mats is None else mats[i]
-        out[i] = cv2.warpAffine(rgb, M, (CROP, CROP), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+    if mats is None:  # crop_matrix without a turn, for all crops at once (it is most of the cost per crop)
+        c = np.asarray(centres, float).reshape(-1, 2)
+        k = CROP / np.asarray(sides, float).reshape(-1)
+        mats = np.zeros((len(c), 2, 3))
+        mats[:, 0, 0] = mats[:, 1, 1] = k
+        mats[:, :, 2] = (CROP - 1) / 2.0 - k[:, None] * c
+    for i in range(len(out)):
+        out[i] = cv2.warpAffine(rgb, mats[i], (CROP, CROP), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                                 borderValue=0)
     return out
 
@@ -115,30 +124,57 @@ def apply(out: np.ndarray, centres: np.ndarray, sides: np.ndarray, image_size=No
 class Refiner:
     """Runs a refiner (`run(x) -> (N, 7)` on to_input crops) over a detector's proposals.
 
-    Pass 1 crops the best `max_proposals` stage-1 proposals; each later pass crops again around
-    what the pass before found (scoring at least KEEP, after NMS), now nearly centred on the lip,
-    where the refiner measures best. A detection's score is the mean of its passes' scores. The
-    passes do not depend on score_threshold, which only filters the answer: a detection above
-    it is the same whatever threshold asked for it."""
+    Pass 1 crops the best `max_proposals` stage-1 proposals (the peaks of LipNet's score). Then a
+    second look: the best `second_look` secondary cells (stage-1 cells that are not peaks, see
+    model.secondary) that no confident first-pass detection explains (none scoring CONFIDENT
+    within EXPLAINED of its size) are cropped too. Under light unlike the training's, LipNet's
+    peak often sits on the bottle's neck with the lip in the cell beside it, where no peak is;
+    the refiner answers the neck crop with no lip and the lip's cell with one. Each later pass
+    crops again around what the pass before found (scoring at least KEEP, after NMS), now nearly
+    centred on the lip, where the refiner measures best. A detection's score is the mean of its
+    passes' scores. The passes do not depend on score_threshold, which only filters the answer: a
+    detection above it is the same whatever threshold asked for it."""
 
-    def __init__(self, run, max_proposals: int = MAX_PROPOSALS, iou_threshold: float = 0.5, passes: int = PASSES):
+    def __init__(self, run, max_proposals: int = MAX_PROPOSALS, iou_threshold: float = 0.5, passes: int = PASSES,
+                 second_look: int = SECOND_LOOK_MAX):
         self.run, self.max_proposals, self.iou_threshold, self.passes = run, max_proposals, iou_threshold, passes
+        self.second_look = second_look
 
     def _pass(self, rgb, centres, boxes):
         sides = crop_sides(boxes)
         return apply(self.run(to_input(extract(rgb, centres, sides))), centres, sides, (rgb.shape[1], rgb.shape[0]))
 
-    def refine(self, rgb: np.ndarray, proposals: Detections, score_threshold: float) -> Detections:
+    def _unexplained(self, secondary: Detections, c, b, s) -> np.ndarray:
+        """Indices of the secondary cells that no confident detection (c, b, s) explains, best first."""
+        sure = s >= CONFIDENT
+        ok = np.ones(len(secondary), bool)
+        if sure.any() and len(secondary):
+            size = np.maximum(b[sure, 2] - b[sure, 0], b[sure, 3] - b[sure, 1])
+            d = np.linalg.norm(secondary.centres[:, None] - c[None, sure], axis=2) / np.maximum(size, 1.0)[None]
+            ok = d.min(1) > EXPLAINED
+        idx = np.nonzero(ok)[0]
+        return idx[np.argsort(-secondary.scores[idx], kind="stable")][:self.second_look]
+
+    def refine(self, rgb: np.ndarray, proposals: Detections, score_threshold: float,
+               secondary: Optional[Detections] = None) -> Detections:
         order = np.argsort(-proposals.scores)[:self.max_proposals]
         c, b = proposals.centres[order].reshape(-1, 2), proposals.boxes[order].reshape(-1, 4)
         total, n = np.zeros(len(c)), 0
-        for _ in range(self.passes):
+        for k in range(self.passes):
+            s = np.zeros(0)
+            if len(c):
+                c, b, s = self._pass(rgb, c, b)
+            if k == 0 and secondary is not None and self.second_look > 0:
+                more = self._unexplained(secondary, c, b, s)
+                if len(more):
+                    c2, b2, s2 = self._pass(rgb, secondary.centres[more], secondary.boxes[more])
+                    c, b, s = np.concatenate([c, c2]), np.concatenate([b, b2]), np.concatenate([s, s2])
+                    total = np.concatenate([total, np.zeros(len(more))])
             if not len(c):
                 break
-            c, b, s = self._pass(rgb, c, b)
             total, n = total + s, n + 1
             score = total / n
-            keep = np.asarray(nms(b, score, self.iou_threshold), int) if len(score) else np.zeros(0, int)
+            keep = np.asarray(nms(b, score, self.iou_threshold), int)
             keep = keep[score[keep] >= KEEP]
             c, b, total = c[keep], b[keep], total[keep]
         score = total / max(n, 1)

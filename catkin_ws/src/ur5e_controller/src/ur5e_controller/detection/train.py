@@ -22,8 +22,8 @@ import torch
 
 from .labels import read_yolo
 from .metrics import evaluate
-from .model import DOWNSCALE, STRIDE, Detections, LipNet, decode, encode_targets, loss_fn
-from .refine import MAX_PROPOSALS, PROPOSAL_THRESHOLD
+from .model import DOWNSCALE, STRIDE, Detections, LipNet, decode, encode_targets, loss_fn, secondary
+from .refine import MAX_PROPOSALS, PROPOSAL_THRESHOLD, SECOND_LOOK_THRESHOLD
 
 
 @dataclass
@@ -184,16 +184,19 @@ def _batch(rng, imgs, boxes, centres, ignores, idx, augment=True):
     return t(X), t(HT), t(RG), t(MK)
 
 
-def predict_batch(model, imgs: np.ndarray, frame_size, score_threshold=0.05):
-    """Detections (full frame) for input-size images (N, h, w, 3) uint8."""
+def predict_batch(model, imgs: np.ndarray, frame_size, score_threshold=0.05, secondary_threshold=None):
+    """Detections (full frame) for input-size images (N, h, w, 3) uint8; with a
+    secondary_threshold, also each image's secondary cells (model.secondary): (peaks, cells)."""
     model.eval()
-    out = []
+    out, cells = [], []
     with torch.no_grad():
         for k in range(0, len(imgs), 32):
             x = torch.from_numpy(np.ascontiguousarray(imgs[k:k + 32].transpose(0, 3, 1, 2)).astype(np.float32) / 255.0)
             for o in model(x).numpy():
                 out.append(decode(o, score_threshold=score_threshold, image_size=frame_size))
-    return out
+                if secondary_threshold is not None:
+                    cells.append(secondary(o, secondary_threshold, image_size=frame_size))
+    return out if secondary_threshold is None else (out, cells)
 
 
 def train(root: str, out_dir: str, cfg: TrainConfig, log=print, progress: bool = True) -> Dict[str, float]:
@@ -272,11 +275,13 @@ class RefinerConfig(TrainConfig):
     max_proposals: int = MAX_PROPOSALS
 
 
-def propose(model, full_imgs, threshold: float, frame_size) -> list:
-    """Stage-1 detections (full frame) of full-frame RGB images, down to `threshold`."""
+def propose(model, full_imgs, threshold: float, frame_size):
+    """Stage-1 detections (full frame) of full-frame RGB images, down to `threshold`, and their
+    secondary cells (down to refine.SECOND_LOOK_THRESHOLD): (peaks, cells), a list of each."""
     small = np.stack([cv2.resize(im, (im.shape[1] // DOWNSCALE, im.shape[0] // DOWNSCALE),
                                  interpolation=cv2.INTER_AREA) for im in full_imgs])
-    return predict_batch(model, small, frame_size, score_threshold=threshold)
+    return predict_batch(model, small, frame_size, score_threshold=threshold,
+                         secondary_threshold=SECOND_LOOK_THRESHOLD)
 
 
 def _top(d: Detections, n: int) -> Detections:
@@ -284,12 +289,12 @@ def _top(d: Detections, n: int) -> Detections:
     return Detections(d.centres[o], d.boxes[o], d.scores[o])
 
 
-def refine_all(refiner_model, full_imgs, proposals, cfg: RefinerConfig) -> list:
+def refine_all(refiner_model, full_imgs, proposals, cells, cfg: RefinerConfig) -> list:
     from .refine import Refiner, torch_runner
 
     refiner_model.eval()
     r = Refiner(torch_runner(refiner_model), cfg.max_proposals)
-    return [r.refine(im, p, 0.05) for im, p in zip(full_imgs, proposals)]
+    return [r.refine(im, p, 0.05, c) for im, p, c in zip(full_imgs, proposals, cells)]
 
 
 def train_refiner(root: str, out_dir: str, detector: str, cfg: RefinerConfig, log=print,
@@ -311,8 +316,8 @@ def train_refiner(root: str, out_dir: str, detector: str, cfg: RefinerConfig, lo
     v_imgs, v_boxes, v_centres, _, _, v_ignores = load_split(root, "val", cfg.max_images, downscale=1)
     stage1, _ = load_model(detector)
     # the proposals the refiner will see: the best max_proposals (decode gives them best first)
-    props = [_top(p, cfg.max_proposals) for p in propose(stage1, imgs, cfg.proposal_threshold, size)]
-    v_all = propose(stage1, v_imgs, cfg.proposal_threshold, size)
+    props = [_top(p, cfg.max_proposals) for p in propose(stage1, imgs, cfg.proposal_threshold, size)[0]]
+    v_all, v_cells = propose(stage1, v_imgs, cfg.proposal_threshold, size)
     v_props = [_top(p, cfg.max_proposals) for p in v_all]
     # stage 1 alone, scored as the bench scores it (down to 0.05; greedy NMS keeps the same boxes)
     v_one = [Detections(p.centres[p.scores >= 0.05], p.boxes[p.scores >= 0.05], p.scores[p.scores >= 0.05]) for p in v_all]
@@ -355,7 +360,7 @@ def train_refiner(root: str, out_dir: str, detector: str, cfg: RefinerConfig, lo
             losses.append(float(loss.detach()))
             if tqdm and progress:
                 bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
-        val = evaluate(refine_all(model, v_imgs, v_props, cfg), v_boxes, v_centres, cfg.score_threshold,
+        val = evaluate(refine_all(model, v_imgs, v_props, v_cells, cfg), v_boxes, v_centres, cfg.score_threshold,
                        ignore=v_ignores)
         rec = {"epoch": epoch, "loss": float(np.mean(losses)), "crops": int(len(X)), "lips": int(L.sum()),
                "seconds": time.time() - t0, **val}
