@@ -272,7 +272,7 @@ class RefinerConfig(TrainConfig):
     batch: int = 256
     width: int = 12
     proposal_threshold: float = PROPOSAL_THRESHOLD
-    max_proposals: int = MAX_PROPOSALS
+    max_proposals: int = 24     # proposals per image it is trained on (inference refines refine.MAX_PROPOSALS)
 
 
 def propose(model, full_imgs, threshold: float, frame_size):
@@ -293,7 +293,7 @@ def refine_all(refiner_model, full_imgs, proposals, cells, cfg: RefinerConfig) -
     from .refine import Refiner, torch_runner
 
     refiner_model.eval()
-    r = Refiner(torch_runner(refiner_model), cfg.max_proposals)
+    r = Refiner(torch_runner(refiner_model), MAX_PROPOSALS)  # as the detector runs it
     return [r.refine(im, p, 0.05, c) for im, p, c in zip(full_imgs, proposals, cells)]
 
 
@@ -318,7 +318,7 @@ def train_refiner(root: str, out_dir: str, detector: str, cfg: RefinerConfig, lo
     # the proposals the refiner will see: the best max_proposals (decode gives them best first)
     props = [_top(p, cfg.max_proposals) for p in propose(stage1, imgs, cfg.proposal_threshold, size)[0]]
     v_all, v_cells = propose(stage1, v_imgs, cfg.proposal_threshold, size)
-    v_props = [_top(p, cfg.max_proposals) for p in v_all]
+    v_props = [_top(p, MAX_PROPOSALS) for p in v_all]
     # stage 1 alone, scored as the bench scores it (down to 0.05; greedy NMS keeps the same boxes)
     v_one = [Detections(p.centres[p.scores >= 0.05], p.boxes[p.scores >= 0.05], p.scores[p.scores >= 0.05]) for p in v_all]
     base = evaluate(v_one, v_boxes, v_centres, cfg.score_threshold, ignore=v_ignores)
