@@ -57,3 +57,17 @@ def test_a_missing_or_wrong_refiner_is_a_clear_error(tmp_path):
     from ur5e_controller.detection.backends import DEFAULT_WEIGHTS
     with pytest.raises(DetectorError, match="cannot load the refiner"):
         make_detector("torch", refiner=DEFAULT_WEIGHTS)  # stage-1 weights are not a refiner
+
+
+def test_the_second_look_is_set_by_the_caller_and_a_bad_count_is_a_clear_error(frame):
+    img, centres = frame
+    from ur5e_controller.detection.refine import SECOND_LOOK_MAX
+
+    assert make_detector("onnx").refiner.second_look == SECOND_LOOK_MAX
+    off = make_detector("onnx", second_look=0)
+    assert off.refiner.second_look == 0
+    assert max(_nearest(off.detect(img), centres)) < 3.0
+    assert make_detector("onnx", refiner="none", second_look=3).refiner is None
+    for bad in (-1, 2.5, "8", True):
+        with pytest.raises(DetectorError, match="second_look"):
+            make_detector("onnx", second_look=bad)

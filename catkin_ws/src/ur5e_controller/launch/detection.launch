@@ -5,6 +5,7 @@
   <arg name="backend" default="onnx" doc="onnx (onnxruntime), torch, or ultralytics (needs the optional ultralytics package and YOLOv8 weights)"/>
   <arg name="weights" default="" doc="weights file; empty: the package's models/lip_detector.onnx or .pt"/>
   <arg name="refiner" default="default" doc="the second stage (torch and onnx backends): default (the package's models/lip_refiner.onnx or .pt), none (the first stage alone), or a weights file"/>
+  <arg name="second_look" default="8" doc="with the refiner: how many secondary cells (beside stage 1's peaks, unexplained by a lip found) it also crops per frame; 0: none"/>
   <arg name="threads" default="1" doc="CPU threads for the network"/>
   <arg name="score_threshold" default="0.3" doc="minimum lip score"/>
   <arg name="image_topic" default="ur5e/camera/image_raw" doc="camera image topic"/>
@@ -15,6 +16,7 @@
     <param name="backend" value="$(arg backend)"/>
     <param name="weights" value="$(arg weights)"/>
     <param name="refiner" value="$(arg refiner)"/>
+    <param name="second_look" value="$(arg second_look)"/>
     <param name="threads" value="$(arg threads)"/>
     <param name="score_threshold" value="$(arg score_threshold)"/>
     <param name="image_topic" value="$(arg image_topic)"/>

@@ -20,7 +20,7 @@ from typing import Optional
 import numpy as np
 
 from .model import DOWNSCALE, Detections, decode, preprocess, secondary
-from .refine import MAX_PROPOSALS, PROPOSAL_THRESHOLD, SECOND_LOOK_THRESHOLD, Refiner
+from .refine import MAX_PROPOSALS, PROPOSAL_THRESHOLD, SECOND_LOOK_MAX, SECOND_LOOK_THRESHOLD, Refiner
 
 PKG_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
 DEFAULT_WEIGHTS = os.path.join(PKG_DIR, "models", "lip_detector.pt")
@@ -144,9 +144,19 @@ class UltralyticsDetector(_Base):
 
 
 def make_detector(backend: str = "onnx", path: Optional[str] = None, threads: int = 1, score_threshold: float = 0.3,
-                  iou_threshold: float = 0.5, refiner: Optional[str] = "default"):
+                  iou_threshold: float = 0.5, refiner: Optional[str] = "default", second_look: int = SECOND_LOOK_MAX):
     """A detector. refiner: "default" (the package's lip_refiner for the backend), "none" (LipNet
-    alone) or a path (.pt for torch, .onnx for onnx); the ultralytics backend has none."""
+    alone) or a path (.pt for torch, .onnx for onnx); the ultralytics backend has none.
+    second_look: how many secondary cells the refiner looks at per frame (0: none; refine.Refiner)."""
+    if isinstance(second_look, bool) or not isinstance(second_look, int) or second_look < 0:
+        raise DetectorError(f"second_look must be a whole number of cells, 0 or more; got {second_look!r}")
+    det = _make(backend, path, threads, score_threshold, iou_threshold, refiner)
+    if det.refiner is not None:
+        det.refiner.second_look = second_look
+    return det
+
+
+def _make(backend, path, threads, score_threshold, iou_threshold, refiner):
     backend = backend.lower()
     refiner = (refiner or "none").strip()
     if refiner.lower() == "none":

@@ -7,7 +7,8 @@ Topic ~detections (ur5e_station_msgs/LipDetections): with ~stream, every frame o
 stamped with the image's stamp (streaming use; stale frames are dropped, not queued).
 
 Parameters: backend (onnx | torch | ultralytics), weights (path; default the package's models/),
-refiner (default | none | a path: the second stage, backends.py), threads (1), score_threshold
+refiner (default | none | a path: the second stage, backends.py), second_look (8: secondary cells the
+refiner also crops per frame, refine.py; 0: none), threads (1), score_threshold
 (0.3), image_topic (ur5e/camera/image_raw), stream (true).
 """
 from __future__ import annotations
@@ -23,6 +24,7 @@ from ur5e_station_msgs.srv import GetPoses, GetPosesResponse
 
 from .backends import DetectorError, make_detector
 from .image_conv import ImageError, image_to_rgb
+from .refine import SECOND_LOOK_MAX
 
 
 class DetectionNode:
@@ -31,7 +33,7 @@ class DetectionNode:
         self.backend = g("backend", "onnx")
         weights = g("weights", "") or None
         self.detector = make_detector(self.backend, weights, int(g("threads", 1)), float(g("score_threshold", 0.3)),
-                                      refiner=str(g("refiner", "default")))
+                                      refiner=str(g("refiner", "default")), second_look=g("second_look", SECOND_LOOK_MAX))
         self.bridge = CvBridge()
         self._lock = threading.Lock()  # one frame at a time through the network
         self.pub = rospy.Publisher("~detections", LipDetections, queue_size=5)
