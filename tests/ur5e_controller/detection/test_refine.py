@@ -155,24 +155,39 @@ def test_the_second_look_finds_a_lip_whose_cell_was_no_peak():
     assert found.scores[0] == pytest.approx(1 / (1 + np.exp(-4.0))), "scored over its own passes only"
 
 
+class _Recording(Refiner):
+    """A Refiner that records the crop centres of each of its passes."""
+
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.centres = []
+
+    def _pass(self, rgb, centres, boxes):
+        self.centres.append(np.asarray(centres).copy())
+        return super()._pass(rgb, centres, boxes)
+
+
 def test_the_second_look_skips_cells_a_confident_detection_explains_and_keeps_to_its_budget():
     img, boxes, centres = _scene()
     lip = centres[1]
     peak = Detections(np.array([lip]), np.array([boxes[1]]), np.array([0.9]))
-    # two cells beside the found lip (explained by it), then three on background, best first
-    near = [lip + (2.0, 0.0), lip + (-3.0, 2.0)]
+    # cells beside the found lip and on its neck (1.25 lip sizes off): explained by it; then three
+    # on background; best first
+    near = [lip + (2.0, 0.0), lip + (-3.0, 2.0), lip + (10.0, 0.0)]
     far = [[20.0, 100.0], [140.0, 20.0], [20.0, 20.0]]
     c = np.array(near + far)
-    cells = Detections(c, np.concatenate([c - 4.5, c + 4.5], 1), np.array([0.5, 0.4, 0.3, 0.2, 0.1]))
-    calls = []
-    out = Refiner(_centre_only_refiner(calls), passes=1, second_look=2).refine(img, peak, 0.3, cells)
-    assert calls == [1, 2], f"crops per call {calls}: the peak, then the best two unexplained cells"
+    cells = Detections(c, np.concatenate([c - 4.5, c + 4.5], 1), np.array([0.5, 0.4, 0.35, 0.3, 0.2, 0.1]))
+    r = _Recording(_centre_only_refiner([]), passes=1, second_look=2)
+    out = r.refine(img, peak, 0.3, cells)
+    assert len(r.centres) == 2, "the peak's pass, then one second look"
+    np.testing.assert_array_equal(r.centres[1], c[3:5], err_msg="not the best two unexplained cells")
     assert len(out) == 1 and np.hypot(*(out.centres[0] - lip)) < 0.25
-    # with no confident first-pass detection, the cells beside the lip are read too
-    calls = []
+    # with no confident first-pass detection, the cells beside the lip are read, best first
     weak = Detections(np.array([[140.0, 100.0]]), np.array([[136.0, 96.0, 145.0, 105.0]]), np.array([0.9]))
-    out = Refiner(_centre_only_refiner(calls), passes=1, second_look=2).refine(img, weak, 0.3, cells)
-    assert calls == [1, 2] and len(out) == 1 and np.hypot(*(out.centres[0] - lip)) < 0.5, out.centres
+    r = _Recording(_centre_only_refiner([]), passes=1, second_look=2)
+    out = r.refine(img, weak, 0.3, cells)
+    np.testing.assert_array_equal(r.centres[1], c[:2])
+    assert len(out) == 1 and np.hypot(*(out.centres[0] - lip)) < 0.5, out.centres
 
 
 def test_extract_without_matrices_crops_as_crop_matrix_does():

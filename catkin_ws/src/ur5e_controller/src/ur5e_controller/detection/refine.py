@@ -40,7 +40,8 @@ KEEP = 0.05                 # the score a detection needs to go on to the next p
 SECOND_LOOK_THRESHOLD = 0.05  # the stage-1 score a secondary cell (not a peak) needs for a second look
 SECOND_LOOK_MAX = 8           # secondary cells refined per frame, best first
 CONFIDENT = 0.5               # a first-pass detection this sure explains the cells around it ...
-EXPLAINED = 0.75              # ... within this many of its sizes
+EXPLAINED = 1.5               # ... within this many of its sizes (its own neck and shoulder; the next
+                              # bottle's lip is 2 or more away)
 
 
 class RefineNet(nn.Module):
