@@ -41,4 +41,3 @@ def test_generate_a_tiny_set_and_train_a_few_steps(tmp_path, station_urdf):
     assert all(h["lips"] > 0 and h["crops"] > h["lips"] for h in hist)
     model, state = load_refiner(os.path.join(hist_dir, "refiner_last.pt"))
     assert state["detector"] == "best.pt"
-

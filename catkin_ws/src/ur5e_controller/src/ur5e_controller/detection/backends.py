@@ -66,7 +66,8 @@ class _Base:
         size = (rgb.shape[1], rgb.shape[0])
         dets = _in_frame(decode(out, threshold, self.iou_threshold, DOWNSCALE, image_size=size), size)
         if self.refiner:
-            more = _in_frame(secondary(out, SECOND_LOOK_THRESHOLD, DOWNSCALE, image_size=size), size)
+            more = _in_frame(secondary(out, SECOND_LOOK_THRESHOLD, DOWNSCALE, image_size=size), size) \
+                if self.refiner.second_look else None
             dets = self.refiner.refine(rgb, dets, self.score_threshold, more)
         self.last_latency = time.perf_counter() - t0
         return dets

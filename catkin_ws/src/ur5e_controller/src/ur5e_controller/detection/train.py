@@ -184,19 +184,19 @@ def _batch(rng, imgs, boxes, centres, ignores, idx, augment=True):
     return t(X), t(HT), t(RG), t(MK)
 
 
-def predict_batch(model, imgs: np.ndarray, frame_size, score_threshold=0.05, secondary_threshold=None):
-    """Detections (full frame) for input-size images (N, h, w, 3) uint8; with a
-    secondary_threshold, also each image's secondary cells (model.secondary): (peaks, cells)."""
+def _raw_batch(model, imgs: np.ndarray):
+    """The network's raw outputs (5, gh, gw), one per input-size image (N, h, w, 3) uint8."""
     model.eval()
-    out, cells = [], []
-    with torch.no_grad():
-        for k in range(0, len(imgs), 32):
-            x = torch.from_numpy(np.ascontiguousarray(imgs[k:k + 32].transpose(0, 3, 1, 2)).astype(np.float32) / 255.0)
-            for o in model(x).numpy():
-                out.append(decode(o, score_threshold=score_threshold, image_size=frame_size))
-                if secondary_threshold is not None:
-                    cells.append(secondary(o, secondary_threshold, image_size=frame_size))
-    return out if secondary_threshold is None else (out, cells)
+    for k in range(0, len(imgs), 32):
+        x = torch.from_numpy(np.ascontiguousarray(imgs[k:k + 32].transpose(0, 3, 1, 2)).astype(np.float32) / 255.0)
+        with torch.no_grad():  # not across the yield: the caller's grad mode stays its own
+            out = model(x).numpy()
+        yield from out
+
+
+def predict_batch(model, imgs: np.ndarray, frame_size, score_threshold=0.05):
+    """Detections (full frame) for input-size images (N, h, w, 3) uint8."""
+    return [decode(o, score_threshold=score_threshold, image_size=frame_size) for o in _raw_batch(model, imgs)]
 
 
 def train(root: str, out_dir: str, cfg: TrainConfig, log=print, progress: bool = True) -> Dict[str, float]:
@@ -275,13 +275,24 @@ class RefinerConfig(TrainConfig):
     max_proposals: int = 24     # proposals per image it is trained on (inference refines refine.MAX_PROPOSALS)
 
 
-def propose(model, full_imgs, threshold: float, frame_size):
-    """Stage-1 detections (full frame) of full-frame RGB images, down to `threshold`, and their
-    secondary cells (down to refine.SECOND_LOOK_THRESHOLD): (peaks, cells), a list of each."""
-    small = np.stack([cv2.resize(im, (im.shape[1] // DOWNSCALE, im.shape[0] // DOWNSCALE),
-                                 interpolation=cv2.INTER_AREA) for im in full_imgs])
-    return predict_batch(model, small, frame_size, score_threshold=threshold,
-                         secondary_threshold=SECOND_LOOK_THRESHOLD)
+def _small(full_imgs) -> np.ndarray:
+    return np.stack([cv2.resize(im, (im.shape[1] // DOWNSCALE, im.shape[0] // DOWNSCALE),
+                                interpolation=cv2.INTER_AREA) for im in full_imgs])
+
+
+def propose(model, full_imgs, threshold: float, frame_size) -> list:
+    """Stage-1 detections (full frame) of full-frame RGB images, down to `threshold`."""
+    return predict_batch(model, _small(full_imgs), frame_size, score_threshold=threshold)
+
+
+def propose_with_cells(model, full_imgs, threshold: float, frame_size):
+    """propose's detections and each image's secondary cells (model.secondary, down to
+    refine.SECOND_LOOK_THRESHOLD), as the detector gives them to the refiner: (peaks, cells)."""
+    peaks, cells = [], []
+    for o in _raw_batch(model, _small(full_imgs)):
+        peaks.append(decode(o, score_threshold=threshold, image_size=frame_size))
+        cells.append(secondary(o, SECOND_LOOK_THRESHOLD, image_size=frame_size))
+    return peaks, cells
 
 
 def _top(d: Detections, n: int) -> Detections:
@@ -316,8 +327,8 @@ def train_refiner(root: str, out_dir: str, detector: str, cfg: RefinerConfig, lo
     v_imgs, v_boxes, v_centres, _, _, v_ignores = load_split(root, "val", cfg.max_images, downscale=1)
     stage1, _ = load_model(detector)
     # the proposals the refiner will see: the best max_proposals (decode gives them best first)
-    props = [_top(p, cfg.max_proposals) for p in propose(stage1, imgs, cfg.proposal_threshold, size)[0]]
-    v_all, v_cells = propose(stage1, v_imgs, cfg.proposal_threshold, size)
+    props = [_top(p, cfg.max_proposals) for p in propose(stage1, imgs, cfg.proposal_threshold, size)]
+    v_all, v_cells = propose_with_cells(stage1, v_imgs, cfg.proposal_threshold, size)
     v_props = [_top(p, MAX_PROPOSALS) for p in v_all]
     # stage 1 alone, scored as the bench scores it (down to 0.05; greedy NMS keeps the same boxes)
     v_one = [Detections(p.centres[p.scores >= 0.05], p.boxes[p.scores >= 0.05], p.scores[p.scores >= 0.05]) for p in v_all]
