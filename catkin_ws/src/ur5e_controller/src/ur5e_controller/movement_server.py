@@ -135,7 +135,10 @@ class MovementServer:
         self._js_lock = threading.Lock()
         self._js: Optional[JointState] = None
         self._js_log = None  # list while measuring the gripper
-        rospy.Subscriber("joint_states", JointState, self._on_js, queue_size=50)
+        # a stroke's speed is measured from every joint state (125 Hz of sim time; with the
+        # simulator at 4x real time, 500 a second): a short queue drops them whenever this
+        # process is busy for a moment, and the stroke then says nothing
+        rospy.Subscriber("joint_states", JointState, self._on_js, queue_size=1000)
         # a follow's correction in flight (the controller's, from the wrist camera): the lip's point,
         # point_time and velocity as in the goal; taken over from the moving arm before the descent
         self._update_lock = threading.Lock()
@@ -312,7 +315,16 @@ class MovementServer:
         if self._learner is None:
             return
         hi = self.cfg.gripper_open_gap - 0.005 if hi is None else hi
-        why = self._learner.observe(stroke_speed(*self._gap_samples(log), lo, hi))
+        t, gap = self._gap_samples(log)
+        speed = stroke_speed(t, gap, lo, hi)
+        if speed is None:  # the learner keeps its time; say why, for a log read after the fact
+            inside = int(np.sum((gap > lo) & (gap < hi))) if len(gap) else 0
+            rospy.loginfo("movement: the gripper's %s says nothing of its speed: %d joint states logged, %d of them "
+                          "between %.0f and %.0f mm, gaps %s", what, len(gap), inside, 1000 * lo, 1000 * hi,
+                          f"{1000 * gap.min():.1f}-{1000 * gap.max():.1f} mm" if len(gap) else "none")
+        elif speed[1] > self._learner.max_residual:
+            rospy.loginfo("movement: the gripper's %s was disturbed (%.1f mm off a steady stroke)", what, 1000 * speed[1])
+        why = self._learner.observe(speed)
         if why:
             self.closing_time = self._learner.closing_time
             rospy.logwarn("movement: the gripper's %s was %s", what, why)
