@@ -301,13 +301,19 @@ class MovementServer:
         with follows it, and so does ~gripper_closing_time, which the controller reads before each
         pick. `lo`, `hi`: the gap window where the fingers move freely in this stroke."""
         # the stroke's result can come in before the joint states of its last steps (another
-        # topic; on a busy machine tens of ms later): wait for the joint states to catch up with
-        # the clock, or a release's samples stop short of the window's top and say nothing
+        # topic; on a busy machine tens of ms later), or a release's samples stop short of the
+        # window's top and say nothing: wait for the joint states to catch up with the clock and
+        # to reach the gap the result gives (the clock is a topic too, and can be as late)
+        r = self.grip.get_result()
+        final = r.position if r is not None and math.isfinite(r.position) else None
         t_done, w0 = rospy.get_time(), time.time()
         while time.time() - w0 < 1.0 and not rospy.is_shutdown():
             with self._js_lock:
                 m = self._js_log[-1] if self._js_log else None
-            if m is None or m.header.stamp.to_sec() >= t_done:
+            if m is None:
+                break
+            g = cv.finger_gap(m, self.finger_joints)
+            if m.header.stamp.to_sec() >= t_done and (final is None or g is None or abs(g - final) <= 0.001):
                 break
             time.sleep(self.poll)
         with self._js_lock:
