@@ -135,10 +135,7 @@ class MovementServer:
         self._js_lock = threading.Lock()
         self._js: Optional[JointState] = None
         self._js_log = None  # list while measuring the gripper
-        # a stroke's speed is measured from every joint state (125 Hz of sim time; with the
-        # simulator at 4x real time, 500 a second): a short queue drops them whenever this
-        # process is busy for a moment, and the stroke then says nothing
-        rospy.Subscriber("joint_states", JointState, self._on_js, queue_size=1000)
+        rospy.Subscriber("joint_states", JointState, self._on_js, queue_size=50)
         # a follow's correction in flight (the controller's, from the wrist camera): the lip's point,
         # point_time and velocity as in the goal; taken over from the moving arm before the descent
         self._update_lock = threading.Lock()
@@ -274,13 +271,8 @@ class MovementServer:
 
     def _gap_samples(self, log):
         """(stamps, gaps) arrays of logged joint_states."""
-        samples = []
-        for m in log or []:
-            try:
-                q = cv.joint_positions(m, self.finger_joints)
-            except KeyError:
-                continue
-            samples.append((m.header.stamp.to_sec(), float(np.sum(q)) if len(q) == 2 else 2 * float(q[0])))
+        samples = [(m.header.stamp.to_sec(), cv.finger_gap(m, self.finger_joints)) for m in log or []]
+        samples = [x for x in samples if x[1] is not None]
         return np.array([x[0] for x in samples]), np.array([x[1] for x in samples])
 
     def _closing_speed(self, t, gap, lo: float = 0.035) -> Optional[float]:
@@ -302,18 +294,17 @@ class MovementServer:
         pick. `lo`, `hi`: the gap window where the fingers move freely in this stroke."""
         # the stroke's result can come in before the joint states of its last steps (another
         # topic; on a busy machine tens of ms later), or a release's samples stop short of the
-        # window's top and say nothing: wait for the joint states to catch up with the clock and
-        # to reach the gap the result gives (the clock is a topic too, and can be as late)
-        r = self.grip.get_result()
-        final = r.position if r is not None and math.isfinite(r.position) else None
+        # window's top and say nothing: wait for joint states stamped after the clock's time and
+        # showing the fingers still (the clock is a topic too, and can be as late)
         t_done, w0 = rospy.get_time(), time.time()
         while time.time() - w0 < 1.0 and not rospy.is_shutdown():
             with self._js_lock:
-                m = self._js_log[-1] if self._js_log else None
-            if m is None:
+                last = list(self._js_log[-2:]) if self._js_log else []
+            if not last:
                 break
-            g = cv.finger_gap(m, self.finger_joints)
-            if m.header.stamp.to_sec() >= t_done and (final is None or g is None or abs(g - final) <= 0.001):
+            g = [cv.finger_gap(m, self.finger_joints) for m in last]
+            if last[-1].header.stamp.to_sec() >= t_done and (
+                    None in g or (len(g) == 2 and abs(g[1] - g[0]) <= 1e-4)):
                 break
             time.sleep(self.poll)
         with self._js_lock:
