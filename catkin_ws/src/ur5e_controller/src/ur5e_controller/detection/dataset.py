@@ -19,7 +19,9 @@ Layout (the one YOLOv8 reads):
 
 Splits: `train` and `val` share the training conditions; `test` is held out with conditions absent
 from training: bottle colours from a hue band never used in training, lighting outside the
-training ranges, and the camera tilted 10 to 15 degrees (training: up to 10).
+training ranges (the light's elevation from a band that training's brackets, as the hues; its
+ambient and diffuse shares outside training's), and the camera tilted 10 to 15 degrees (training:
+up to 10).
 """
 from __future__ import annotations
 
@@ -27,8 +29,8 @@ import colorsys
 import json
 import math
 import os
-from dataclasses import asdict, dataclass
-from typing import Dict, List, Optional, Tuple
+from dataclasses import asdict, dataclass, replace
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
@@ -49,7 +51,10 @@ class SplitConditions:
     height: Tuple[float, float] = (0.18, 0.45)       # camera above the lip plane (m)
     ambient: Tuple[float, float] = (0.40, 0.70)
     diffuse: Tuple[float, float] = (0.30, 0.60)
-    light_elevation_deg: Tuple[float, float] = (35.0, 90.0)
+    # the light's elevation above the horizon, drawn from these bands (one draw, uniform over their
+    # total length); training's bracket the held-out band, as the hues do: grazing light (5-15) and
+    # light from high up (35-90), never 15-35
+    light_elevation_deg: Tuple[Tuple[float, float], ...] = ((5.0, 15.0), (35.0, 90.0))
     held_out_colours: bool = False
     noise_sigma: Tuple[float, float] = (0.0, 4.0)
     blur_prob: float = 0.25
@@ -62,7 +67,42 @@ class SplitConditions:
 
 TRAIN = SplitConditions()
 TEST = SplitConditions(tilt_deg=(10.0, 15.0), ambient=(0.22, 0.36), diffuse=(0.55, 0.80),
-                       light_elevation_deg=(15.0, 35.0), held_out_colours=True)
+                       light_elevation_deg=((15.0, 35.0),), held_out_colours=True)
+
+
+# what the held-out split holds out, by name: the SplitConditions fields of each factor. Putting one
+# back to training's (held_out_conditions, make_dataset --test-like-training) measures what it costs.
+HELD_OUT_FACTORS = {
+    "elevation": ("light_elevation_deg",),
+    "light": ("ambient", "diffuse"),
+    "tilt": ("tilt_deg",),
+    "colours": ("held_out_colours",),
+}
+
+
+def held_out_conditions(like_training: Sequence[str] = ()) -> SplitConditions:
+    """The held-out split's conditions with the named factors (HELD_OUT_FACTORS) put back to
+    training's. Every draw but the colours' takes the same random numbers either way, so with the
+    same seed the scenes are the same but for the factors put back; training's colours are drawn
+    by rejection, so with them the scenes differ after the first bottle."""
+    unknown = sorted(set(like_training) - set(HELD_OUT_FACTORS))
+    if unknown:
+        raise ValueError(f"unknown held-out factors {unknown}; known: {sorted(HELD_OUT_FACTORS)}")
+    return replace(TEST, **{f: getattr(TRAIN, f) for k in like_training for f in HELD_OUT_FACTORS[k]})
+
+
+def uniform_bands(rng: np.random.Generator, bands: Sequence[Tuple[float, float]]) -> float:
+    """A value uniform over the union of disjoint bands [lo, hi] (one draw of rng, so the draws
+    after it do not depend on the bands)."""
+    bands = [(float(lo), float(hi)) for lo, hi in bands]
+    if not bands or any(not hi > lo for lo, hi in bands):
+        raise ValueError(f"bands must be (lo, hi) with hi > lo, got {bands!r}")
+    x = rng.uniform(0.0, sum(hi - lo for lo, hi in bands))
+    for lo, hi in bands:
+        if x <= hi - lo:
+            return lo + x
+        x -= hi - lo
+    return bands[-1][1]
 
 
 def _colour(rng: np.random.Generator, held_out: bool) -> Tuple[float, float, float, float]:
@@ -258,7 +298,7 @@ class DatasetGenerator:
         return s
 
     def _lighting(self, cond: SplitConditions):
-        el = math.radians(self.rng.uniform(*cond.light_elevation_deg))
+        el = math.radians(uniform_bands(self.rng, cond.light_elevation_deg))
         az = self.rng.uniform(-math.pi, math.pi)
         tint = self.rng.uniform(0.9, 1.0, 3)
         return self._Lighting(direction=(math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)),
@@ -348,11 +388,13 @@ class DatasetGenerator:
         return np.array([h[0] not in (-1, body) for h in hits])
 
     # ---------------------------------------------------------------- a whole set
-    def write(self, root: str, counts: Dict[str, int], progress=None) -> dict:
-        """Write `counts` images per split into the YOLO layout; returns a summary."""
+    def write(self, root: str, counts: Dict[str, int], progress=None,
+              test: Optional[SplitConditions] = None) -> dict:
+        """Write `counts` images per split into the YOLO layout; returns a summary. The test split
+        is drawn with `test` (default TEST), the others with TRAIN."""
         summary = {}
         for split, n in counts.items():
-            cond = TEST if split == "test" else TRAIN
+            cond = (test or TEST) if split == "test" else TRAIN
             for sub in ("images", "labels", "meta"):
                 os.makedirs(os.path.join(root, sub, split), exist_ok=True)
             nlab = 0
