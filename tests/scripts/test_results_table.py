@@ -1,0 +1,50 @@
+"""scripts/results_table: every row finds its figure in results/*.json, and the README's table is
+the one the JSON files make (no figure typed in by hand)."""
+import importlib.machinery
+import importlib.util
+import json
+import os
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+@pytest.fixture(scope="module")
+def results_table():
+    path = os.path.join(ROOT, "scripts", "results_table")
+    loader = importlib.machinery.SourceFileLoader("results_table", path)
+    spec = importlib.util.spec_from_loader("results_table", loader)
+    module = importlib.util.module_from_spec(spec)
+    loader.exec_module(module)
+    return module
+
+
+def test_lookup_takes_a_key_with_a_dot_as_one_name_before_a_path(results_table):
+    result = {"idf1_camera_0.40m": 0.99, "backends": {"onnx": {"ap50": 0.98}}}
+    assert results_table.lookup(result, "idf1_camera_0.40m") == 0.99
+    assert results_table.lookup(result, "backends.onnx.ap50") == 0.98
+    assert results_table.lookup(result, "backends.torch.ap50") is None
+    assert results_table.lookup(result, "missing") is None
+    assert results_table.lookup({"a": 1}, "a.b") is None
+
+
+def test_every_row_of_a_saved_bench_finds_its_figure(results_table):
+    missing = []
+    for bench, key, *_ in results_table.ROWS:
+        path = os.path.join(ROOT, "results", f"{bench}.json")
+        if not os.path.exists(path):
+            continue  # a bench not run yet shows "not measured yet", as it should
+        with open(path) as f:
+            result = json.load(f)["result"]
+        if results_table.lookup(result, key) is None:
+            missing.append(f"{bench}: {key}")
+    assert not missing, f"rows whose bench was saved but whose key is not in its JSON: {missing}"
+
+
+def test_the_readme_table_is_the_one_the_results_make(results_table):
+    with open(os.path.join(ROOT, "README.md")) as f:
+        text = f.read()
+    inside = text.split(results_table.BEGIN, 1)[1].split(results_table.END, 1)[0]
+    assert inside.strip() == results_table.table().strip(), (
+        "README.md's results table differs from results/*.json: run scripts/results_table")
