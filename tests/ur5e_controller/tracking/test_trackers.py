@@ -204,3 +204,45 @@ def test_ids_are_given_at_confirmation_and_false_positives_do_not_become_tracks(
     fp_tracks = [t for t in tr.all_tracks() if t.confirmed and all(lab.get((o.stamp, *o.position[:2])) == -1
                                                                        for o in t.history if o.measured)]
     assert not fp_tracks
+
+
+def _with_a_second_detection_of_one_lip(frs, first, last, offset=(0.006, 0.005)):
+    """frs with, in frames first..last, a second detection 8 mm off one bottle's lip, placed before
+    the lip's own in the frame's order (a box around the bottle's whole top beside the lip's box)."""
+    target = int(frs[first][2][len(frs[first][2]) // 2])
+    out = []
+    for i, (t, P, lab) in enumerate(frs):
+        if first <= i <= last and target in lab:
+            k = int(np.nonzero(lab == target)[0][0])
+            dup = P[k] + [offset[0], offset[1], 0.0]
+            P, lab = np.insert(P, k, dup, axis=0), np.insert(lab, k, target)
+        out.append((t, P, lab))
+    return out, target
+
+
+def test_a_second_detection_of_a_tracked_lip_starts_no_second_track():
+    # 0.10 m/s, 15 Hz, 5 cm apart: the station's default belt; one bottle detected twice, 8 mm
+    # apart, for 20 frames in a row
+    frs = scene_frames(0.1 / (15.0 * 0.05), fps=15.0, spacing=0.05, seconds=6.0, miss=0.0, fp=0.0)
+    frs, target = _with_a_second_detection_of_one_lip(frs, 40, 60)
+    tr = run(MotionTracker(), frs)
+    assert purity(tr, frs) == (0, 0, 0), dict(tr.stats)
+    assert tr.stats["duplicates_dropped"] == 21, dict(tr.stats)
+    ids = {t.id for t in tr.all_tracks() if t.confirmed
+           and any(abs(o.stamp - frs[50][0]) < 1e-9 for o in t.history if o.measured)}
+    assert len(ids) == len(frs[50][1]) - 1        # one track per bottle in view, not per detection
+    # without the rule the second detection becomes a second track of the same bottle
+    off = run(MotionTracker(min_separation=0.0), frs)
+    assert purity(off, frs)[1] == 1 and off.stats["duplicates_dropped"] == 0
+
+
+def test_bottles_closer_than_a_spacing_but_farther_than_min_separation_each_get_a_track():
+    # two bottles touching side by side (40 mm bodies) enter together: both are tracked
+    fps, v = 15.0, 0.1
+    out = [(k / fps, np.array([[-0.39 + v * k / fps, 0.50, 0.9], [-0.39 + v * k / fps, 0.54, 0.9]]),
+            np.array([0, 1])) for k in range(30)]
+    tr = run(MotionTracker(), out)
+    assert purity(tr, out) == (0, 0, 0) and len(tr.confirmed_tracks()) == 2
+    assert tr.stats["duplicates_dropped"] == 0
+    with pytest.raises(ValueError):
+        MotionTracker(min_separation=-0.01)

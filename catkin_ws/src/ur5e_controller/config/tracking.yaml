@@ -37,6 +37,7 @@ tracker:
     lost_frames: 2        # ... that many frames in a row (or nothing matched although expected, one frame more)
     motion_frames: 3      # the tracker's belt motion is fitted to the track displacements of the last 3 frames
     motion_stale: 5.0     # s without a matched bottle before the motion must be found again
+    min_separation: 0.015 # an unmatched detection this close to a tracked one is the same lip seen twice: no new track (bottles 40 mm wide)
     encoder_window: 2.0   # the published belt velocity: s of track history fitted
     encoder_stale: 1.0    # s after the newest detection it stays valid
     encoder_min_span: 0.2 # s of history needed before it is valid

@@ -22,7 +22,12 @@ Per frame (stamp, points (N, 3) in a fixed frame whose xy plane is the lip plane
    predicted position enters the history, measured=False) for up to `max_coast` frames, then are
    deleted; out of view (the caller's in_view says so) they wait without counting misses, for
    picking, up to `keep_out_of_view` s. Unmatched tentative tracks survive `tentative_coast`
-   missed frames, then are dropped (false positives). Unmatched detections start tentative tracks.
+   missed frames, then are dropped (false positives). Unmatched detections start tentative tracks,
+   but not one within `min_separation` of a detection this frame gave a track (or of one that
+   started a track before it, in the detector's order): two standing bottles' lips are at least a
+   body's width apart, so that is a second detection of the same lip (a box drawn around the
+   bottle's whole top or its shoulder beside the lip's own box, which IoU NMS lets through), and
+   a track started from it would follow the bottle beside the first, under a second id.
 4. The belt motion is refitted to the matched tracks' displacements of the last `motion_frames`
    frames (chord least squares, :func:`.belt_velocity.fit_twist`).
 
@@ -90,6 +95,9 @@ class MotionTracker(Tracker):
         motion_stale: s without any matched bottle after which the motion must be re-found.
         max_motion_residual: m; when the median track displacement misses the fitted belt motion
             by more than this, the associations are wrong (aliasing) and the motion is re-found.
+        min_separation: m; an unmatched detection this close to one a track has this frame is a
+            second detection of that lip and starts no track (0 turns this off). Keep it below the
+            narrowest bottle's width (two standing bottles' lips are at least that far apart).
         encoder_window, encoder_stale, encoder_min_span: the published belt velocity estimator's
             window, staleness and minimum span (see :class:`.BeltVelocityEstimator`).
     """
@@ -99,7 +107,7 @@ class MotionTracker(Tracker):
                  keep_out_of_view: float = 10.0, reacquire_time: float = 1.0,
                  reg_tol: float = 0.006, reg_max_rotation: float = 0.8, bootstrap_frames: int = 4,
                  lost_fraction: float = 0.7, lost_frames: int = 2, motion_frames: int = 3, motion_stale: float = 5.0,
-                 max_motion_residual: float = 0.004,
+                 max_motion_residual: float = 0.004, min_separation: float = 0.015,
                  encoder_window: float = 2.0, encoder_stale: float = 1.0, encoder_min_span: float = 0.2,
                  keep_finished: int = 5000):
         super().__init__(keep_finished)
@@ -113,6 +121,9 @@ class MotionTracker(Tracker):
         self.motion_frames = max(1, int(motion_frames))
         self.motion_stale = float(motion_stale)
         self.max_motion_residual = float(max_motion_residual)
+        self.min_separation = float(min_separation)
+        if not self.min_separation >= 0.0:
+            raise ValueError(f"min_separation must be >= 0 m, got {min_separation}")
         self.motion_residual = math.nan
         self.motion: Optional[PlanarMotion] = None
         self.motion_state = "none"          # "none" | "valid" | "lost"
@@ -207,8 +218,13 @@ class MotionTracker(Tracker):
                     continue
                 t.status = OUT_OF_VIEW
             survivors.append(t)
+        taken = [xy[j] for j in range(len(P)) if owners[j] is not None]
         for j in range(len(P)):
             if owners[j] is None:
+                if self._duplicate(xy[j], taken):
+                    self.stats["duplicates_dropped"] += 1
+                    continue
+                taken.append(xy[j])
                 t = Track(-1, stamp, P[j])
                 t.uid = self._new_uid()
                 t._velocity_fn = self._velocity_of
@@ -241,6 +257,13 @@ class MotionTracker(Tracker):
             return np.full(3, np.nan)
         v = self.motion.velocity_at(t.last_measurement.position[None, :2])[0]
         return np.array([v[0], v[1], 0.0])
+
+    def _duplicate(self, p: np.ndarray, taken) -> bool:
+        """Whether the lip-plane point p is within min_separation of one of the points taken."""
+        if self.min_separation <= 0.0 or not taken:
+            return False
+        d = np.asarray(taken) - p
+        return bool(np.min(np.hypot(d[:, 0], d[:, 1])) < self.min_separation)
 
     def _in_buffer(self, t: Track) -> bool:
         return bool(self._buffer) and t.last_seen >= self._buffer[0].stamp
