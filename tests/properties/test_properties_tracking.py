@@ -3,8 +3,10 @@ empty frames, duplicated detections, NaN rows, repeated and out-of-order stamps.
 
 The contract (tracks.Tracker): a frame whose stamp is not newer than the last processed one is
 dropped and counted; non-finite points are dropped and counted; every other point is assigned to
-exactly one track (last_assignment), no track takes two points of one frame; ids are given once
-and never reused; bad stamps and shapes raise ValueError."""
+exactly one track (last_assignment), but for a MotionTracker's second detection of one lip (within
+min_separation of a point assigned in the same frame), which is dropped and counted; no track
+takes two points of one frame; ids are given once and never reused; bad stamps and shapes raise
+ValueError."""
 import math
 
 import numpy as np
@@ -55,6 +57,7 @@ def check_invariants(trk, frames, in_view):
         before = [(t, t.id, len(t.history)) for t in trk.tracks]
         n_drop = trk.stats["dropped_out_of_order"]
         n_nonfinite = trk.stats["dropped_nonfinite_points"]
+        n_dup = trk.stats["duplicates_dropped"]
         live = trk.update(stamp, P, in_view)
         assert len(trk.last_assignment) == len(P)
         finite = np.all(np.isfinite(P), axis=1)
@@ -67,14 +70,22 @@ def check_invariants(trk, frames, in_view):
         newest = stamp
         assert trk.stats["dropped_nonfinite_points"] == n_nonfinite + int((~finite).sum())
         owners = trk.last_assignment
+        sep = getattr(trk, "min_separation", 0.0)
+        dups = 0
         for j, a in enumerate(owners):
             if not finite[j]:
                 assert a is None, "a non-finite point was assigned"
                 continue
-            assert a is not None, "every finite point goes to a track"
+            if a is None:
+                near = [k for k, b in enumerate(owners)
+                        if b is not None and np.hypot(*(P[k, :2] - P[j, :2])) < sep]
+                assert near, "every finite point goes to a track, unless a second detection of a tracked lip"
+                dups += 1
+                continue
             assert any(a is t for t in live)
             got = a.position_at(stamp)
             assert got is not None and np.array_equal(got, P[j])
+        assert trk.stats["duplicates_dropped"] - n_dup == dups
         taken = [id(a) for a in owners if a is not None]
         assert len(taken) == len(set(taken)), "a track took two detections of one frame"
         for t in trk.all_tracks():

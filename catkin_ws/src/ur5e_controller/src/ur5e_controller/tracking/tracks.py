@@ -136,7 +136,8 @@ class Tracker(abc.ABC):
     (e.g. CameraModel.view_checker): tracks outside the view are kept without counting misses.
     Returns the live tracks (tentative ones included; check Track.confirmed). After each call
     `last_assignment[i]` is the track that input point i went to (None for a dropped point or
-    frame): e.g. to publish the pixel of each track's latest detection.
+    frame, and for a MotionTracker's second detection of one lip: min_separation): e.g. to publish
+    the pixel of each track's latest detection.
     """
 
     def __init__(self, keep_finished: int = 5000):
