@@ -1,4 +1,6 @@
 """The bottle model and the spawn planner (seeded, spacing, jitter, colours)."""
+import os
+
 import numpy as np
 import pybullet as pb
 import pytest
@@ -6,7 +8,9 @@ import pytest
 from model_spawner.bottle import BottleSpec, bottle_urdf
 from model_spawner.spawner import NAMED_COLORS, SpawnConfig, SpawnPlanner, parse_color
 from ur5e_pybullet.belt import BeltPath
-from ur5e_pybullet.world import LoadedBody
+from ur5e_pybullet.world import LoadedBody, ModelError
+
+from conftest import find_package
 
 PATH = BeltPath("straight", 2.0, 0.3, 0.6, np.array([0.0, 0.5, 0.75]))
 
@@ -15,13 +19,67 @@ def test_bottle_urdf_has_the_lip_frame_at_the_top():
     spec = BottleSpec(lip_radius=0.011, body_height=0.12)
     cid = pb.connect(pb.DIRECT)
     try:
-        b = LoadedBody(cid, bottle_urdf(spec), fixed_base=True)
+        b = LoadedBody(cid, bottle_urdf(spec), fixed_base=True, find_package=find_package)
         lip = b.link_pose(b.link("lip_top"))[0]
         assert lip[2] == pytest.approx(spec.height)
         assert spec.lip_diameter == pytest.approx(0.022)
         assert spec.height == pytest.approx(0.12 + 0.015 + 0.03 + 0.005)
     finally:
         pb.disconnect(cid)
+
+
+def _ray_down(cid, x, y):
+    hit = pb.rayTest((x, y, 1.0), (x, y, -1.0), physicsClientId=cid)[0]
+    return hit[3][2] if hit[0] >= 0 else None
+
+
+def test_the_shoulder_is_a_dome_from_the_body_to_the_neck():
+    """Collision geometry seen from above: the lip's flat top, then a dome (a sphere of the body's
+    radius that meets the neck at shoulder height) falling outward to the body's top at about its
+    full width; the flat-topped cylinder shoulder before was one height everywhere."""
+    spec = BottleSpec()
+    cid = pb.connect(pb.DIRECT)
+    try:
+        LoadedBody(cid, bottle_urdf(spec), fixed_base=True, find_package=find_package)
+        top_of = lambda r: _ray_down(cid, r, 0.0)  # noqa: E731
+        assert top_of(0.0) == pytest.approx(spec.height, abs=0.0012)  # Bullet keeps a 1 mm margin
+        assert top_of(0.9 * spec.lip_radius) == pytest.approx(top_of(0.0), abs=1e-4)
+        br, nr = spec.body_radius, spec.neck_radius
+        centre = spec.body_height + spec.shoulder_height - np.sqrt(br ** 2 - nr ** 2)
+        rs = np.linspace(spec.lip_radius + 0.002, br - 0.0015, 6)
+        z = [top_of(r) for r in rs]
+        dome = centre + np.sqrt(br ** 2 - rs ** 2)  # the sphere that meets the neck at shoulder height
+        # (Bullet pads collision shapes by a 1 mm margin, along the normal: up to 2 mm in height here)
+        assert np.allclose(z, dome, atol=0.002), f"shoulder heights {z}, a dome gives {dome}"
+        assert all(a > b + 1e-4 for a, b in zip(z, z[1:])), f"the shoulder does not fall outward: {z}"
+        assert spec.body_height <= z[-1] < spec.body_height + 0.006  # reaches the body's edge
+    finally:
+        pb.disconnect(cid)
+
+
+def test_the_bottle_is_drawn_with_flat_capped_meshes():
+    """Every cylinder of the bottle is drawn with the flat-capped mesh (PyBullet's cylinder
+    primitive shades its caps as if domed), scaled to the part's size; the collision shapes stay
+    exact primitives, and the mesh needs a package resolver."""
+    urdf = bottle_urdf(BottleSpec())
+    assert urdf.count("package://model_spawner/meshes/cylinder.obj") == 3
+    assert urdf.count("<cylinder") == 3 and urdf.count("<sphere") == 2
+    cid = pb.connect(pb.DIRECT)
+    try:
+        with pytest.raises(ModelError):
+            LoadedBody(cid, urdf, fixed_base=True)
+    finally:
+        pb.disconnect(cid)
+    with open(os.path.join(find_package("model_spawner"), "meshes", "cylinder.obj")) as f:
+        lines = f.read().splitlines()
+    v = np.array([[float(x) for x in ln.split()[1:]] for ln in lines if ln.startswith("v ")])
+    vn = np.array([[float(x) for x in ln.split()[1:]] for ln in lines if ln.startswith("vn ")])
+    assert np.allclose(np.hypot(v[:, 0], v[:, 1])[np.abs(v[:, 2]) < 0.6].max(), 1.0)
+    assert set(np.round(v[:, 2], 6)) == {-0.5, 0.5}
+    caps = [ln for ln in lines if ln.startswith("f ")]
+    up = next(i for i, n in enumerate(vn, 1) if np.allclose(n, (0, 0, 1)))
+    cap_faces = [f for f in caps if all(t.endswith(f"//{up}") for t in f.split()[1:])]
+    assert cap_faces and all(abs(v[int(t.split("//")[0]) - 1][2] - 0.5) < 1e-9 for f in cap_faces for t in f.split()[1:])
 
 
 def test_default_lip_is_20mm():

@@ -1,8 +1,14 @@
 <?xml version="1.0"?>
 <!--
-  A bottle standing upright: body, shoulder, neck and lip, all cylinders, in one rigid link
-  (`bottle_base`, frame at the bottom centre) plus a frame-only link `lip_top` at the centre of
-  the lip's top face (the point the detector looks for and the gripper grasps).
+  A bottle standing upright: a cylindrical body, a domed shoulder, a cylindrical neck and lip, in
+  one rigid link (`bottle_base`, frame at the bottom centre) plus a frame-only link `lip_top` at
+  the centre of the lip's top face (the point the detector looks for and the gripper grasps).
+  The shoulder is the part above the body of a sphere of the body's radius that meets the neck at
+  shoulder_height, as a real bottle's shoulder slopes away from its neck. The cylinders collide
+  as exact primitives and are drawn with meshes/cylinder.obj (flat caps with their own normals):
+  PyBullet's cylinder primitive shares its rim vertices between the caps and the side, so its
+  caps were shaded as if domed and, seen from above, a lip's top looked like the flat shoulder
+  below it (docs/detection.md, "The bottle's shape").
   Every size is an argument (m, kg); model_spawner.bottle.BottleSpec holds the defaults and
   always passes all of them. Lip diameter 20 mm by default, as the original's tables assume.
 -->
@@ -31,13 +37,18 @@
   <material name="bottle_color"><color rgba="$(arg rgba)"/></material>
 
   <xacro:macro name="part" params="r h z">
-    <visual><origin xyz="0 0 ${z + h/2}"/><geometry><cylinder radius="${r}" length="${h}"/></geometry><material name="bottle_color"/></visual>
+    <visual><origin xyz="0 0 ${z + h/2}"/><geometry><mesh filename="package://model_spawner/meshes/cylinder.obj" scale="${r} ${r} ${h}"/></geometry><material name="bottle_color"/></visual>
     <collision><origin xyz="0 0 ${z + h/2}"/><geometry><cylinder radius="${r}" length="${h}"/></geometry></collision>
   </xacro:macro>
 
   <link name="bottle_base">
     <xacro:part r="${br}" h="${bh}" z="0"/>
-    <xacro:part r="${(br + nr)/2}" h="${sh}" z="${bh}"/>
+    <!-- shoulder: the part above the body of a sphere of the body's radius that meets the neck
+         at shoulder_height (its centre sh - sqrt(br^2 - nr^2) above the body's top, so at or a
+         little below it: the dome starts at about the body's full width) -->
+    <xacro:property name="zc" value="${bh + sh - sqrt(br*br - nr*nr)}"/>
+    <visual><origin xyz="0 0 ${zc}"/><geometry><sphere radius="${br}"/></geometry><material name="bottle_color"/></visual>
+    <collision><origin xyz="0 0 ${zc}"/><geometry><sphere radius="${br}"/></geometry></collision>
     <xacro:part r="${nr}" h="${nh}" z="${bh + sh}"/>
     <xacro:part r="${lr}" h="${lh}" z="${bh + sh + nh}"/>
     <inertial>
