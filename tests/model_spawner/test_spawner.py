@@ -5,7 +5,7 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from model_spawner.bottle import BottleSpec, bottle_urdf
+from model_spawner.bottle import BottleSpec, bottle_urdf, cylinder_obj
 from model_spawner.spawner import NAMED_COLORS, SpawnConfig, SpawnPlanner, parse_color
 from ur5e_pybullet.belt import BeltPath
 from ur5e_pybullet.world import LoadedBody, ModelError
@@ -71,7 +71,9 @@ def test_the_bottle_is_drawn_with_flat_capped_meshes():
     finally:
         pb.disconnect(cid)
     with open(os.path.join(find_package("model_spawner"), "meshes", "cylinder.obj")) as f:
-        lines = f.read().splitlines()
+        text = f.read()
+    assert text == cylinder_obj(), "meshes/cylinder.obj is not what cylinder_obj() makes: regenerate it"
+    lines = text.splitlines()
     v = np.array([[float(x) for x in ln.split()[1:]] for ln in lines if ln.startswith("v ")])
     vn = np.array([[float(x) for x in ln.split()[1:]] for ln in lines if ln.startswith("vn ")])
     assert np.allclose(np.hypot(v[:, 0], v[:, 1])[np.abs(v[:, 2]) < 0.6].max(), 1.0)
@@ -80,6 +82,27 @@ def test_the_bottle_is_drawn_with_flat_capped_meshes():
     up = next(i for i, n in enumerate(vn, 1) if np.allclose(n, (0, 0, 1)))
     cap_faces = [f for f in caps if all(t.endswith(f"//{up}") for t in f.split()[1:])]
     assert cap_faces and all(abs(v[int(t.split("//")[0]) - 1][2] - 0.5) < 1e-9 for f in cap_faces for t in f.split()[1:])
+
+
+def test_the_cylinder_mesh_is_closed_and_faces_outward():
+    """Every edge of the mesh is shared by exactly two triangles, in opposite directions (a closed,
+    consistently wound surface), and each triangle's winding agrees with its normals."""
+    text = cylinder_obj(12)
+    v = np.array([[float(x) for x in ln.split()[1:]] for ln in text.splitlines() if ln.startswith("v ")])
+    vn = np.array([[float(x) for x in ln.split()[1:]] for ln in text.splitlines() if ln.startswith("vn ")])
+    faces = [[tuple(int(i) - 1 for i in t.split("//")) for t in ln.split()[1:]]
+             for ln in text.splitlines() if ln.startswith("f ")]
+    edges = {}
+    for f in faces:
+        p = v[[a for a, _ in f]]
+        area_normal = np.cross(p[1] - p[0], p[2] - p[0])
+        assert np.dot(area_normal, vn[[b for _, b in f]].mean(axis=0)) > 0, f"triangle {f} faces inward"
+        for k in range(3):
+            a, b = tuple(np.round(v[f[k][0]], 6)), tuple(np.round(v[f[(k + 1) % 3][0]], 6))
+            edges[(a, b)] = edges.get((a, b), 0) + 1
+    assert all(c == 1 and edges.get((b, a)) == 1 for (a, b), c in edges.items())
+    with pytest.raises(ValueError):
+        cylinder_obj(2)
 
 
 def test_default_lip_is_20mm():
