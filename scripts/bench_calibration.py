@@ -49,8 +49,8 @@ def main(argv):
         import rospy
         import tf2_ros
 
-        from ur5e_calibration import truth
-        from ur5e_controller.conversions import transform_matrix
+        from ur5e_motion.ros.conversions import transform_matrix
+        from ur5e_station_tools.evaluation import calibration_truth as truth
 
         rospy.init_node("bench_calibration", anonymous=True, disable_signals=True)
         wait_for_clock(st)

@@ -48,8 +48,8 @@ def _test_set(root: str, n: int, seed: int):
 
 
 def run_backend(name: str, imgs, boxes, centres, ignore, threads: int = 1, refiner: str = "default") -> dict:
-    from ur5e_controller.detection.backends import make_detector
-    from ur5e_controller.detection.metrics import evaluate
+    from ur5e_station_tools.detector.metrics import evaluate
+    from ur5e_station_tools.detector.torch_backend import make_detector  # onnx (the runtime's) and torch
 
     det = make_detector(name, None, threads=threads, score_threshold=0.05, refiner=refiner)  # all scores, for the AP
     for img in imgs[:5]:  # warm-up

@@ -31,7 +31,7 @@ def kinematics(n: int) -> dict:
 
     from ur5e_motion.config import MotionConfig, PlanningLimits, default_paths
     from ur5e_motion.kinematics import JOINT_NAMES, UR5eKinematics
-    from ur5e_pybullet.world import LoadedBody
+    from ur5e_motion.pybullet_model import LoadedBody
 
     P = default_paths()
     kin = UR5eKinematics.from_yaml(P["kinematics"])

@@ -27,7 +27,7 @@ import tempfile
 import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-FAULTS = os.path.join(os.path.dirname(HERE), "catkin_ws", "src", "ur5e_controller", "scenarios", "faults.yaml")
+FAULTS = os.path.join(os.path.dirname(HERE), "catkin_ws", "src", "ur5e_station_tools", "scenarios", "faults.yaml")
 
 
 def extended(s: dict, duration: float) -> dict:

@@ -66,9 +66,9 @@ def main(argv):
     ap.add_argument("--pred-seconds", type=float, default=None, help="length of the prediction sequences (s)")
     args = ap.parse_args(argv)
 
-    from ur5e_controller.evaluation import grid as G
-    from ur5e_controller.evaluation import plots
-    from ur5e_controller.evaluation.timing import per_frame_cost
+    from ur5e_station_tools.evaluation import grid as G
+    from ur5e_station_tools.evaluation import plots
+    from ur5e_station_tools.evaluation.timing import per_frame_cost
 
     t_start = time.perf_counter()
     os.makedirs(args.out, exist_ok=True)

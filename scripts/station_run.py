@@ -9,7 +9,7 @@ and its faults (the simulator's through sim/inject_fault when the run starts, ea
 the detector kills with ur5e_pybullet.node_faults at theirs: the node crashes and respawns);
 records what happened; and writes a report directory:
 
-    report.json      the figures (ur5e_controller.evaluation.station_report) and the scenario
+    report.json      the figures (ur5e_station_tools.evaluation.station_report) and the scenario
     picks.json       every pick: target, prediction error at grasp time, result, cause
     pick_log.csv     the controller's own append-only log (every attempt, result and passed bottle,
                      with why): the picks above are built from it, so a crashed controller's
@@ -37,7 +37,7 @@ from collections import deque
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-DEFAULT_SCENARIO = os.path.join(ROOT, "catkin_ws", "src", "ur5e_controller", "scenarios", "default.yaml")
+DEFAULT_SCENARIO = os.path.join(ROOT, "catkin_ws", "src", "ur5e_station_tools", "scenarios", "default.yaml")
 
 
 def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: float = 60.0,
@@ -48,8 +48,8 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
 
     from stationlib import Station, progress, wait_for_clock
     from ur5e_controller import picklog
-    from ur5e_controller import scenario as scn
-    from ur5e_controller.evaluation import station_report as sr
+    from ur5e_station_tools import scenario as scn
+    from ur5e_station_tools.evaluation import station_report as sr
 
     say = (lambda m: None) if quiet else progress
     s = scn.load(scenario_path)
@@ -82,8 +82,8 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         )
         from ur5e_station_msgs.srv import InjectFault, SetBeltSpeed
 
-        from ur5e_controller import conversions as cv
         from ur5e_controller.tracking import CameraModel
+        from ur5e_motion.ros import conversions as cv
         from ur5e_pybullet.errors import SimError
         from ur5e_pybullet.node_faults import kill_node
 

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from conftest import SRC, STATION_XACRO, find_package, run_xacro
-from ur5e_pybullet.world import LoadedBody
+from ur5e_motion.pybullet_model import LoadedBody
 
 
 def pose_matrix(p, q):

@@ -6,10 +6,10 @@ import pybullet as pb
 import pytest
 
 from conftest import find_package
+from conveyor_belt_description.path import BeltPath
 from model_spawner.bottle import BottleSpec, bottle_urdf, cylinder_obj
 from model_spawner.spawner import NAMED_COLORS, SpawnConfig, SpawnPlanner, parse_color
-from ur5e_pybullet.belt import BeltPath
-from ur5e_pybullet.world import LoadedBody, ModelError
+from ur5e_motion.pybullet_model import LoadedBody, ModelError
 
 PATH = BeltPath("straight", 2.0, 0.3, 0.6, np.array([0.0, 0.5, 0.75]))
 

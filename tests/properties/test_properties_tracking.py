@@ -14,8 +14,8 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from ur5e_controller.evaluation.synthetic import window_checker
 from ur5e_controller.tracking import MotionTracker, OriginalTracker
+from ur5e_station_tools.evaluation.synthetic import window_checker
 
 SETTINGS = settings(max_examples=40, deadline=None, derandomize=True, database=None)
 WINDOW = (-0.39, -0.05, 0.37, 0.63)      # what the station's camera sees of the lip plane (world, m)

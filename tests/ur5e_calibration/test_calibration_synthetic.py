@@ -133,7 +133,7 @@ def test_board_meshes_match_the_patterns():
     img = ch.image(1000.0)
     assert img.shape == (round(ch.squares_y * ch.square * 1000), round(ch.squares_x * ch.square * 1000))
     # the mesh shipped with the description is what the generator makes from the config
-    with open(os.path.join(B.MESH_DIR, "charuco.obj")) as f:
+    with open(os.path.join(B.mesh_dir(), "charuco.obj")) as f:
         assert f.read() == B.obj_mesh(img, 0.001)
 
 

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from ur5e_controller.controller import NoGoal, Perception, PickPlanner, at_pose, auto_goal, choose_auto
-from ur5e_controller.evaluation.synthetic import Scene, look_down_pose, pixel_frames
 from ur5e_controller.tracking import CameraModel
 from ur5e_controller.tracking import config as tcfg
 from ur5e_motion.config import MotionConfig, PlanningLimits, default_paths
 from ur5e_motion.kinematics import T_BASE_LINK_BASE, UR5eKinematics
 from ur5e_motion.planner import MotionPlanner
+from ur5e_station_tools.evaluation.synthetic import Scene, look_down_pose, pixel_frames
 
 P = default_paths()
 MCFG = MotionConfig.from_yaml(P["motion"], P["gripper"])

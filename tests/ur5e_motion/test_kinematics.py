@@ -10,7 +10,7 @@ import pytest
 from conftest import SRC, find_package
 from ur5e_motion.errors import KinematicsError, UnreachableError
 from ur5e_motion.kinematics import JOINT_NAMES, T_BASE_LINK_BASE, JointLimits, UR5eKinematics
-from ur5e_pybullet.world import LoadedBody
+from ur5e_motion.pybullet_model import LoadedBody
 
 KIN = os.path.join(SRC, "ur5e_description", "config", "ur5e", "default_kinematics.yaml")
 LIM = os.path.join(SRC, "ur5e_description", "config", "ur5e", "joint_limits.yaml")

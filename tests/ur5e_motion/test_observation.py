@@ -65,7 +65,7 @@ def test_the_camera_turns_where_it_is(mount, tilt):
 
 def test_the_fast_follow_scenario_s_observation_pose_is_the_camera_turned_15_degrees(mount):
     T_w_base, T_tool0_cam = mount
-    with open(os.path.join(SRC, "ur5e_controller", "scenarios", "follow_0.50.yaml")) as f:
+    with open(os.path.join(SRC, "ur5e_station_tools", "scenarios", "follow_0.50.yaml")) as f:
         s = yaml.safe_load(f)
     q = tilted_view_joints(KIN, CFG.home_joints, T_tool0_cam, T_w_base, 15.0, limits=LIMITS)
     np.testing.assert_allclose(s["pick"]["home_joints"], q, atol=1e-4)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ur5e_pybullet.belt import BeltPath
+from conveyor_belt_description.path import BeltPath
 
 
 def straight():

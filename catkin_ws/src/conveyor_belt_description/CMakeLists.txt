@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.0.2)
 project(conveyor_belt_description)
 find_package(catkin REQUIRED)
+catkin_python_setup()
 catkin_package()
 install(DIRECTORY urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

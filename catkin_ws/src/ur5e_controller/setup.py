@@ -2,5 +2,5 @@
 from catkin_pkg.python_setup import generate_distutils_setup
 from setuptools import setup
 
-setup(**generate_distutils_setup(packages=["ur5e_controller", "ur5e_controller.detection", "ur5e_controller.tracking",
-                                                  "ur5e_controller.evaluation"], package_dir={"": "src"}))
+setup(**generate_distutils_setup(packages=["ur5e_controller", "ur5e_controller.detection", "ur5e_controller.tracking"],
+                                 package_dir={"": "src"}))

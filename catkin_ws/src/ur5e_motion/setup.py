@@ -2,4 +2,4 @@
 from catkin_pkg.python_setup import generate_distutils_setup
 from setuptools import setup
 
-setup(**generate_distutils_setup(packages=["ur5e_motion"], package_dir={"": "src"}))
+setup(**generate_distutils_setup(packages=["ur5e_motion", "ur5e_motion.ros"], package_dir={"": "src"}))

@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from ur5e_controller.evaluation.synthetic import Scene
 from ur5e_controller.tracking import BeltVelocityEstimator, PlanarMotion, register
 from ur5e_controller.tracking.motion import kabsch2d, rot2
+from ur5e_station_tools.evaluation.synthetic import Scene
 
 
 def test_a_twist_integrates_to_the_rigid_transform_it_came_from():

@@ -3,7 +3,6 @@ analog, the circular arc, the belt's own motion; what each does with scarce data
 import numpy as np
 import pytest
 
-from ur5e_controller.evaluation.synthetic import Scene, frames, window_checker
 from ur5e_controller.tracking import (
     ArcPredictor,
     BeltMotionPredictor,
@@ -13,6 +12,7 @@ from ur5e_controller.tracking import (
     TrajectoryAnalogPredictor,
 )
 from ur5e_controller.tracking import config as tcfg
+from ur5e_station_tools.evaluation.synthetic import Scene, frames, window_checker
 
 WINDOW = (-0.39, -0.05, 0.37, 0.63)
 

@@ -5,9 +5,9 @@ import collections
 import numpy as np
 import pytest
 
-from ur5e_controller.evaluation.synthetic import Scene, frames, window_checker
 from ur5e_controller.tracking import MotionTracker, Object, OriginalTracker
 from ur5e_controller.tracking import tracks as T
+from ur5e_station_tools.evaluation.synthetic import Scene, frames, window_checker
 
 WINDOW = (-0.39, -0.05, 0.37, 0.63)      # what the station's camera sees of the lip plane (world, m)
 

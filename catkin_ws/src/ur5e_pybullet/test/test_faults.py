@@ -22,7 +22,7 @@ from model_spawner.bottle import BottleSpec, bottle_urdf
 
 # test-time only: the simulator package does not depend on the controller; this client keeps
 # an answer that comes before send_goal returns (actionlib's drops it, see action_client.py)
-from ur5e_controller.action_client import SimpleActionClient
+from ur5e_motion.ros.action_client import SimpleActionClient
 
 SCHEDULED_DROPOUT = (20.0, 0.6)   # test/faults_schedule.yaml
 

@@ -28,11 +28,11 @@ from ur5e_station_msgs.msg import BottleState, BottleStateArray
 from ur5e_station_msgs.srv import SetBeltSpeed, SpawnBottle, SpawnBottleRequest
 
 from model_spawner.bottle import BottleSpec, bottle_urdf
+from ur5e_motion.kinematics import JOINT_NAMES, UR5eKinematics
 
 # test-time only: the simulator package does not depend on the controller; this client keeps
 # an answer that comes before send_goal returns (actionlib's drops it, see action_client.py)
-from ur5e_controller.action_client import SimpleActionClient
-from ur5e_motion.kinematics import JOINT_NAMES, UR5eKinematics
+from ur5e_motion.ros.action_client import SimpleActionClient
 
 ARM_NS = "scaled_pos_joint_traj_controller/follow_joint_trajectory"
 GRIP_NS = "gripper_controller/gripper_cmd"

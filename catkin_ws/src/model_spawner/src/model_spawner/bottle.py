@@ -7,13 +7,10 @@ from dataclasses import asdict, dataclass, fields
 
 
 def _default_xacro() -> str:
-    """urdf/bottle.urdf.xacro of this package (source/devel tree, else via rospkg)."""
-    here = os.path.join(os.path.dirname(__file__), "..", "..", "urdf", "bottle.urdf.xacro")
-    if os.path.exists(here):
-        return os.path.abspath(here)
-    import rospkg
+    """urdf/bottle.urdf.xacro of this package (its share directory, by rospkg)."""
+    from ur5e_motion.share import share
 
-    return os.path.join(rospkg.RosPack().get_path("model_spawner"), "urdf", "bottle.urdf.xacro")
+    return share("model_spawner", "urdf", "bottle.urdf.xacro")
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from std_msgs.msg import ColorRGBA
 from ur5e_station_msgs.msg import BottleState, BottleStateArray
 from ur5e_station_msgs.srv import SpawnBottle, SpawnBottleRequest
 
-from ur5e_pybullet.belt import BeltPath
+from conveyor_belt_description.path import BeltPath
 
 from .bottle import BottleSpec, bottle_urdf
 from .spawner import SpawnConfig, SpawnPlanner

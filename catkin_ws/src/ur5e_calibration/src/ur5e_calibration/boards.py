@@ -15,21 +15,16 @@ import cv2
 import numpy as np
 import yaml
 
-PKG_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+from ur5e_motion.share import share
 
 
-def _share(pkg: str, *rel: str) -> str:
-    here = os.path.join(os.path.dirname(PKG_DIR), pkg, *rel)
-    if os.path.exists(here):
-        return here
-    import rospkg
-
-    return os.path.join(rospkg.RosPack().get_path(pkg), *rel)
+def boards_yaml() -> str:
+    """The boards are furniture of the station: base_station_description holds their definition."""
+    return share("base_station_description", "config", "calibration_boards.yaml")
 
 
-#: the boards are furniture of the station: base_station_description holds their definition
-BOARDS_YAML = _share("base_station_description", "config", "calibration_boards.yaml")
-MESH_DIR = os.path.join(os.path.dirname(os.path.dirname(BOARDS_YAML)), "meshes")
+def mesh_dir() -> str:
+    return share("base_station_description", "meshes")
 
 
 @dataclass
@@ -74,8 +69,9 @@ class Charuco:
         return self.board().generateImage((w, h), marginSize=0, borderBits=1)
 
 
-def load(path: str = BOARDS_YAML) -> dict:
-    with open(path) as f:
+def load(path: str = "") -> dict:
+    """The boards' definitions (path: a yaml; empty: the station's, boards_yaml())."""
+    with open(path or boards_yaml()) as f:
         cfg = yaml.safe_load(f)
     c, h = cfg["checkerboard"], cfg["charuco"]
     cfg["_checkerboard"] = Checkerboard(int(c["squares_x"]), int(c["squares_y"]), float(c["square"]))

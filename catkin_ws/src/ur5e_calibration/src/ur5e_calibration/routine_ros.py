@@ -28,12 +28,13 @@ from control_msgs.msg import FollowJointTrajectoryAction, FollowJointTrajectoryG
 from cv_bridge import CvBridge
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from ur5e_controller.action_client import SimpleActionClient
-from ur5e_controller.conversions import joint_positions, trajectory_msg, transform_matrix
 from ur5e_motion.collision import CollisionChecker
 from ur5e_motion.config import CollisionConfig, MotionConfig, PlanningLimits, default_paths
 from ur5e_motion.kinematics import JOINT_NAMES, UR5eKinematics
 from ur5e_motion.planner import MotionPlanner
+from ur5e_motion.ros.action_client import SimpleActionClient
+from ur5e_motion.ros.conversions import joint_positions, trajectory_msg, transform_matrix
+from ur5e_motion.share import share
 from ur5e_motion.trajectory import PlanningError
 
 from . import boards as B
@@ -43,9 +44,8 @@ from .errors import CalibrationError
 from .viewpoints import board_viewpoints
 
 # the station's calibration lives with its description (station.launch reads it from there)
-CALIB_DIR = B._share("ur5e_station_description", "calibration")
-DEFAULT_INTRINSICS = os.path.join(CALIB_DIR, "wrist_camera.yaml")
-DEFAULT_MOUNT = os.path.join(CALIB_DIR, "camera_mount.yaml")
+DEFAULT_INTRINSICS = share("ur5e_station_description", "calibration", "wrist_camera.yaml")
+DEFAULT_MOUNT = share("ur5e_station_description", "calibration", "camera_mount.yaml")
 
 
 class CalibrationRoutine:
@@ -67,7 +67,7 @@ class CalibrationRoutine:
         self.base = g("base_frame", "base")
         self.child = g("camera_frame_out", "camera_optical_frame_calibrated")
         self.nominal_cam = g("nominal_camera_frame", "camera_optical_frame")
-        self.boards = B.load(g("boards_file", B.BOARDS_YAML))
+        self.boards = B.load(g("boards_file", B.boards_yaml()))
         paths = default_paths()
         self.cfg = MotionConfig.from_yaml(paths["motion"], paths["gripper"])
         self.limits = PlanningLimits.from_yaml(paths["planning_limits"], paths["hardware_limits"])

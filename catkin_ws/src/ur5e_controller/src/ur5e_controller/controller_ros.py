@@ -60,9 +60,9 @@ from ur5e_motion.follow import FollowConfig
 from ur5e_motion.kinematics import JOINT_NAMES, UR5eKinematics
 from ur5e_motion.observation import parse_home_joints
 from ur5e_motion.planner import MotionPlanner
+from ur5e_motion.ros import conversions as cv
+from ur5e_motion.ros.action_client import SimpleActionClient
 
-from . import conversions as cv
-from .action_client import SimpleActionClient
 from .controller import FollowCorrection, NoGoal, Perception, PickPlanner, at_pose, auto_goal
 from .picklog import PickLog
 from .tracking import CameraModel
@@ -92,7 +92,7 @@ class ControllerNode:
         self.info = rospy.wait_for_message("ur5e/camera/camera_info", CameraInfo, timeout=60)
         self.camera_frame = self.info.header.frame_id
         camera = CameraModel.from_camera_info(self.info.width, self.info.height, self.info.K, self.info.D)
-        self.tcfg = tcfg.load(g("tracking_config", tcfg.DEFAULT_PATH))  # tracking.yaml (it has nulls: no rosparam)
+        self.tcfg = tcfg.load(g("tracking_config", "") or None)  # tracking.yaml (it has nulls: no rosparam)
         self.perception = Perception(camera, self.tcfg, self.frame)
         # the camera's pose at the observation pose (home), where frames are used
         kin_tool0 = UR5eKinematics.from_yaml(paths["kinematics"])

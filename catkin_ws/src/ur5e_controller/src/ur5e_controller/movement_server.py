@@ -70,10 +70,10 @@ from ur5e_motion.follow import FollowConfig, plan_follow
 from ur5e_motion.kinematics import JOINT_NAMES, UR5eKinematics
 from ur5e_motion.observation import parse_home_joints
 from ur5e_motion.planner import MotionPlanner
+from ur5e_motion.ros import conversions as cv
+from ur5e_motion.ros.action_client import SimpleActionClient
 from ur5e_motion.trajectory import PlanningError
 
-from . import conversions as cv
-from .action_client import SimpleActionClient
 from .closing_time import ClosingTimeLearner, stroke_speed
 
 

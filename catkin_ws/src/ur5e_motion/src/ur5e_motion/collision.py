@@ -18,6 +18,7 @@ import pybullet as pb
 from .config import CollisionConfig
 from .errors import MotionError
 from .kinematics import JOINT_NAMES
+from .pybullet_model import LoadedBody  # the simulator loads the station with it too
 
 
 class CollisionChecker:
@@ -30,8 +31,6 @@ class CollisionChecker:
     """
 
     def __init__(self, urdf: str, cfg: CollisionConfig, find_package=None, prefix: str = "", margin: float = 0.005):
-        from ur5e_pybullet.world import LoadedBody  # same loader as the simulator
-
         self.cid = pb.connect(pb.DIRECT)
         self.body = LoadedBody(self.cid, urdf, fixed_base=True, find_package=find_package)
         self.margin = float(margin)

@@ -5,7 +5,6 @@ tests and the ROS adapter can point elsewhere)."""
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 from typing import List, Sequence, Tuple
 
@@ -14,28 +13,18 @@ import yaml
 
 from .errors import MotionError
 from .kinematics import JOINT_NAMES
-
-PKG_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-
-
-def _share(pkg: str, *rel: str) -> str:
-    """A file of a sibling package in this source tree, else found by rospkg."""
-    here = os.path.join(os.path.dirname(PKG_DIR), pkg, *rel)
-    if os.path.exists(here):
-        return here
-    import rospkg
-
-    return os.path.join(rospkg.RosPack().get_path(pkg), *rel)
+from .share import share
 
 
 def default_paths() -> dict:
+    """The shipped configuration files (share directories, found by rospkg: share.py)."""
     return {
-        "kinematics": _share("ur5e_description", "config", "ur5e", "default_kinematics.yaml"),
-        "hardware_limits": _share("ur5e_description", "config", "ur5e", "joint_limits.yaml"),
-        "gripper": _share("robotiq_2f85_description", "config", "robotiq_2f85.yaml"),
-        "planning_limits": os.path.join(PKG_DIR, "config", "planning_limits.yaml"),
-        "motion": os.path.join(PKG_DIR, "config", "motion.yaml"),
-        "collision": os.path.join(PKG_DIR, "config", "collision.yaml"),
+        "kinematics": share("ur5e_description", "config", "ur5e", "default_kinematics.yaml"),
+        "hardware_limits": share("ur5e_description", "config", "ur5e", "joint_limits.yaml"),
+        "gripper": share("robotiq_2f85_description", "config", "robotiq_2f85.yaml"),
+        "planning_limits": share("ur5e_motion", "config", "planning_limits.yaml"),
+        "motion": share("ur5e_motion", "config", "motion.yaml"),
+        "collision": share("ur5e_motion", "config", "collision.yaml"),
     }
 
 

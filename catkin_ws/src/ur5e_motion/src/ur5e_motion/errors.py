@@ -11,3 +11,7 @@ class KinematicsError(MotionError):
 
 class UnreachableError(KinematicsError):
     """No joint solution reaches the pose (out of reach, or outside the joint limits)."""
+
+
+class ModelError(MotionError, ValueError):
+    """A URDF/model could not be loaded or lacks something the caller needs (pybullet_model.py)."""

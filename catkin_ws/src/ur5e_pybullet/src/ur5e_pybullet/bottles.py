@@ -16,9 +16,10 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .belt import BeltPath
+from conveyor_belt_description.path import BeltPath
+from ur5e_motion.pybullet_model import LoadedBody
+
 from .errors import ModelError
-from .world import LoadedBody
 
 ON_BELT, GRASPED, IN_BIN, FALLEN, DISCARDED, FREE = range(6)
 STATE_NAMES = ("on_belt", "grasped", "in_bin", "fallen", "discarded", "free")

@@ -1,12 +1,14 @@
 """Exceptions of ur5e_pybullet."""
+from ur5e_motion.errors import ModelError as _MotionModelError
 
 
 class SimError(Exception):
     """Base class of every error this package raises on purpose."""
 
 
-class ModelError(SimError):
-    """A URDF/model could not be loaded or lacks something the simulator needs."""
+class ModelError(SimError, _MotionModelError):
+    """A model the simulator cannot load or use. URDF loading itself is ur5e_motion's
+    (pybullet_model.py, shared with the collision model), whose ModelError this also is."""
 
 
 class TrajectoryError(SimError, ValueError):

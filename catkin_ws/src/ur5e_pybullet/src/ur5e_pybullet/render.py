@@ -67,7 +67,7 @@ def _worker(conn, init):
 
     import pybullet as pb
 
-    from .world import LoadedBody
+    from ur5e_motion.pybullet_model import LoadedBody
 
     try:
         cid = pb.connect(pb.DIRECT)

@@ -13,14 +13,16 @@ from typing import Optional, Sequence
 import numpy as np
 import pybullet as pb
 
+from conveyor_belt_description.path import BeltPath
+from ur5e_motion.pybullet_model import LoadedBody, resolve_package_uris
+
 from .arm import ArmController, GoalOutcome
-from .belt import BeltDrive, BeltPath
+from .belt import BeltDrive
 from .bottles import BinRegion, BottleRegistry
 from .camera import CameraIntrinsics, Lighting, SimCamera
 from .faults import Fault, FaultInjector
 from .gripper import GripperSim
 from .render import InProcessRenderer, ProcessRenderer
-from .world import LoadedBody, resolve_package_uris
 
 ARM_JOINTS = (
     "shoulder_pan_joint",

@@ -1,13 +1,15 @@
 """Inference backends behind one interface: `detector.detect(rgb) -> Detections` (ROS-free).
 
-  torch        the PyTorch weights (.pt), the network of model.py
-  onnx         the same network exported to ONNX, run by onnxruntime (faster on a CPU)
+  onnx         the network exported to ONNX, run by onnxruntime (the station's default)
   ultralytics  real YOLOv8 weights (.pt) for users who have them; only if the optional
                `ultralytics` package is installed (it is not a dependency of the station)
-The torch and onnx backends run two stages: LipNet's proposals (down to a score of
+The PyTorch weights themselves (.pt) are the training tools' (ur5e_station_tools.detector:
+its torch backend, for benchmarks that compare the two, and the export to ONNX); a cell runs
+the exported .onnx files with onnxruntime and never imports torch.
+The onnx backend runs two stages: LipNet's proposals (down to a score of
 refine.PROPOSAL_THRESHOLD, the best refine.MAX_PROPOSALS), then the refiner (refine.py) on a
 full-resolution crop of each, and on the secondary cells that no confident detection explains
-(its second look), in the same backend (lip_refiner.pt / lip_refiner.onnx).
+(its second look), in the same backend (lip_refiner.onnx).
 `refiner="none"` runs LipNet alone.
 Each runs on a set number of CPU threads (1 by default: the station has other work for the rest).
 """
@@ -19,14 +21,20 @@ from typing import Optional
 
 import numpy as np
 
-from .model import DOWNSCALE, Detections, decode, preprocess, secondary
+from ur5e_motion.share import share
+
+from .decode import DOWNSCALE, Detections, decode, preprocess, secondary
 from .refine import MAX_PROPOSALS, PROPOSAL_THRESHOLD, SECOND_LOOK_MAX, SECOND_LOOK_THRESHOLD, Refiner
 
-PKG_DIR = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
-DEFAULT_WEIGHTS = os.path.join(PKG_DIR, "models", "lip_detector.pt")
-DEFAULT_ONNX = os.path.join(PKG_DIR, "models", "lip_detector.onnx")
-DEFAULT_REFINER = {"torch": os.path.join(PKG_DIR, "models", "lip_refiner.pt"),
-                   "onnx": os.path.join(PKG_DIR, "models", "lip_refiner.onnx")}
+
+def default_onnx() -> str:
+    """The shipped LipNet weights: the package's models/lip_detector.onnx (share directory)."""
+    return share("ur5e_controller", "models", "lip_detector.onnx")
+
+
+def default_refiner(backend: str) -> Optional[str]:
+    """The shipped refiner of a backend (models/lip_refiner.onnx for onnx; None for one without)."""
+    return share("ur5e_controller", "models", "lip_refiner.onnx") if backend == "onnx" else None
 
 
 class DetectorError(Exception):
@@ -73,38 +81,11 @@ class _Base:
         return dets
 
 
-class TorchDetector(_Base):
-    def __init__(self, weights: str = DEFAULT_WEIGHTS, threads: int = 1, score_threshold: float = 0.3,
-                 iou_threshold: float = 0.5, refiner: Optional[str] = None):
-        super().__init__(score_threshold, iou_threshold)
-        import torch
-
-        from .refine import torch_runner
-        from .train import load_model, load_refiner
-
-        if not os.path.exists(weights):
-            raise DetectorError(f"no weights at {weights}")
-        torch.set_num_threads(threads)
-        self.torch = torch
-        self.model, self.state = load_model(weights)
-        if refiner:
-            if not os.path.exists(refiner):
-                raise DetectorError(f"no refiner weights at {refiner} (refiner 'none' runs the detector alone)")
-            try:
-                model, _ = load_refiner(refiner)
-            except (ValueError, KeyError, RuntimeError) as e:
-                raise DetectorError(f"cannot load the refiner {refiner}: {e}") from e
-            self.refiner = Refiner(torch_runner(model), MAX_PROPOSALS, iou_threshold)
-
-    def _run(self, x: np.ndarray) -> np.ndarray:
-        with self.torch.inference_mode():
-            return self.model(self.torch.from_numpy(x))[0].numpy()
-
-
 class OnnxDetector(_Base):
-    def __init__(self, path: str = DEFAULT_ONNX, threads: int = 1, score_threshold: float = 0.3,
+    def __init__(self, path: Optional[str] = None, threads: int = 1, score_threshold: float = 0.3,
                  iou_threshold: float = 0.5, refiner: Optional[str] = None):
         super().__init__(score_threshold, iou_threshold)
+        path = path or default_onnx()
         if not os.path.exists(path):
             raise DetectorError(f"no ONNX model at {path} (make it with scripts/train_detector --export-onnx)")
         self.session = _onnx_session(path, threads)
@@ -129,10 +110,7 @@ class UltralyticsDetector(_Base):
             from ultralytics import YOLO  # optional, not installed by the station
         except ImportError as e:
             raise DetectorError("backend 'ultralytics' needs the ultralytics package (pip install ultralytics)") from e
-        import torch
-
-        torch.set_num_threads(threads)
-        self.model = YOLO(weights)
+        self.model = YOLO(weights)  # ultralytics brings its own torch: the user's choice, not a dependency
 
     def detect(self, rgb: np.ndarray) -> Detections:
         t0 = time.perf_counter()
@@ -146,8 +124,9 @@ class UltralyticsDetector(_Base):
 
 def make_detector(backend: str = "onnx", path: Optional[str] = None, threads: int = 1, score_threshold: float = 0.3,
                   iou_threshold: float = 0.5, refiner: Optional[str] = "default", second_look: int = SECOND_LOOK_MAX):
-    """A detector. refiner: "default" (the package's lip_refiner for the backend), "none" (LipNet
-    alone) or a path (.pt for torch, .onnx for onnx); the ultralytics backend has none.
+    """A detector. backend: onnx or ultralytics (torch: the training tools', see the module doc).
+    refiner: "default" (the package's lip_refiner for the backend), "none" (LipNet alone) or a
+    path (.onnx); the ultralytics backend has none.
     second_look: how many secondary cells the refiner looks at per frame (0: none; refine.Refiner)."""
     if isinstance(second_look, bool) or not isinstance(second_look, int) or second_look < 0:
         raise DetectorError(f"second_look must be a whole number of cells, 0 or more; got {second_look!r}")
@@ -163,40 +142,15 @@ def _make(backend, path, threads, score_threshold, iou_threshold, refiner):
     if refiner.lower() == "none":
         refiner = None
     elif refiner.lower() == "default":
-        refiner = DEFAULT_REFINER.get(backend)
+        refiner = default_refiner(backend)
     if backend == "torch":
-        return TorchDetector(path or DEFAULT_WEIGHTS, threads, score_threshold, iou_threshold, refiner)
+        raise DetectorError("backend 'torch' runs the PyTorch weights and is part of the training tools "
+                            "(ur5e_station_tools.detector.torch_backend), not of the station's runtime: use backend "
+                            "'onnx' (the same weights, exported by scripts/train_detector)")
     if backend == "onnx":
-        return OnnxDetector(path or DEFAULT_ONNX, threads, score_threshold, iou_threshold, refiner)
+        return OnnxDetector(path, threads, score_threshold, iou_threshold, refiner)
     if backend == "ultralytics":
         if not path:
             raise DetectorError("backend 'ultralytics' needs the path of YOLOv8 weights")
         return UltralyticsDetector(path, threads, score_threshold, iou_threshold)
-    raise DetectorError(f"unknown detection backend '{backend}': torch, onnx or ultralytics")
-
-
-def export_onnx(weights: str, out: str, frame_size=(640, 480)) -> str:
-    """Export .pt weights to ONNX (input 1x3xHxW at half the frame size; H and W dynamic)."""
-    import torch
-
-    from .train import load_model
-
-    model, _ = load_model(weights)
-    x = torch.zeros(1, 3, frame_size[1] // DOWNSCALE, frame_size[0] // DOWNSCALE)
-    torch.onnx.export(model, x, out, input_names=["image"], output_names=["grid"], opset_version=17,
-                      dynamic_axes={"image": {2: "h", 3: "w"}, "grid": {2: "gh", 3: "gw"}}, dynamo=False)
-    return out
-
-
-def export_refiner_onnx(weights: str, out: str) -> str:
-    """Export refiner .pt weights to ONNX (input Nx3xCROPxCROP, N dynamic)."""
-    import torch
-
-    from .refine import CROP
-    from .train import load_refiner
-
-    model, _ = load_refiner(weights)
-    x = torch.zeros(4, 3, CROP, CROP)
-    torch.onnx.export(model, x, out, input_names=["crops"], output_names=["refined"], opset_version=17,
-                      dynamic_axes={"crops": {0: "n"}, "refined": {0: "n"}}, dynamo=False)
-    return out
+    raise DetectorError(f"unknown detection backend '{backend}': onnx or ultralytics")

@@ -19,8 +19,8 @@ from cv_bridge import CvBridge
 from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger, TriggerResponse
 
-from .dataset import write_data_yaml
 from .image_conv import ImageError, image_to_rgb
+from .labels import write_data_yaml
 
 
 class CaptureNode:

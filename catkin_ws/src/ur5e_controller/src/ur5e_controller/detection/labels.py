@@ -15,11 +15,13 @@ image centre). No lens and no renderer shows it there, so points past the fold a
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from typing import Iterable, List, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
+import yaml
 
 from ..tracking.reconstruction import fold_radius
 
@@ -130,3 +132,13 @@ def read_yolo(path: str, width: int, height: int) -> np.ndarray:
             rows.append((xc * width - w * width / 2, yc * height - h * height / 2,
                          xc * width + w * width / 2, yc * height + h * height / 2))
     return np.array(rows, float).reshape(-1, 4)
+
+
+def write_data_yaml(root: str) -> str:
+    """The YOLO data set's data.yaml in `root` (images/{train,val,test}, one class: lip)."""
+    path = os.path.join(root, "data.yaml")
+    data = {"path": os.path.abspath(root), "train": "images/train", "val": "images/val", "test": "images/test",
+            "nc": 1, "names": {0: "lip"}}
+    with open(path, "w") as f:
+        yaml.safe_dump(data, f, sort_keys=False)
+    return path

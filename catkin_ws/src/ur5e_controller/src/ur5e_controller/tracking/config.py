@@ -2,18 +2,17 @@
 from its private parameters)."""
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from typing import Optional
 
 import yaml
 
+from ur5e_motion.share import share
+
 from .baseline import OriginalTracker
 from .prediction import PREDICTORS, Predictor
 from .tracker import MotionTracker
 from .tracks import Tracker
-
-DEFAULT_PATH = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", "..", "config", "tracking.yaml"))
 
 
 @dataclass(frozen=True)
@@ -36,8 +35,14 @@ class Heights:
         raise ValueError(f"no lip plane height for frame {frame!r}: use world, base_link or base")
 
 
+def default_path() -> str:
+    """The shipped tracking.yaml (the package's config/, share directory)."""
+    return share("ur5e_controller", "config", "tracking.yaml")
+
+
 def load(path: Optional[str] = None) -> dict:
-    with open(path or DEFAULT_PATH) as f:
+    """tracking.yaml as a dict (path: a yaml; None or empty: default_path())."""
+    with open(path or default_path()) as f:
         return yaml.safe_load(f)
 
 

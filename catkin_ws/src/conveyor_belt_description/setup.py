@@ -1,0 +1,5 @@
+# Python package setup for catkin (catkin_python_setup); dependencies live in package.xml.
+from catkin_pkg.python_setup import generate_distutils_setup
+from setuptools import setup
+
+setup(**generate_distutils_setup(packages=["conveyor_belt_description"], package_dir={"": "src"}))

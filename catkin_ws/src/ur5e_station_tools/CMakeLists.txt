@@ -1,0 +1,17 @@
+# The tooling side: detector training and data set, station evaluation, scenarios and the
+# station's integration rostests (against the simulator). Never a dependency of the cell side.
+cmake_minimum_required(VERSION 3.0.2)
+project(ur5e_station_tools)
+find_package(catkin REQUIRED)
+catkin_python_setup()
+catkin_package()
+install(DIRECTORY models scenarios DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# the station's rostests, so that an install space can run them too (make test runs picking.test so)
+install(DIRECTORY test DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION} USE_SOURCE_PERMISSIONS)
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  file(GLOB _tests test/*.test)
+  foreach(t ${_tests})
+    add_rostest(${t})
+  endforeach()
+endif()

@@ -1,0 +1,104 @@
+#!/usr/bin/env python3
+"""rostest: nodes killed mid-work (see restart.test)."""
+import os
+import signal
+import time
+import unittest
+import xmlrpc.client
+
+import rosgraph
+import rospy
+import rostest
+from geometry_msgs.msg import Point, Pose, Quaternion
+from std_msgs.msg import ColorRGBA
+from ur5e_station_msgs.msg import BottleState, BottleStateArray, ControllerStatus, MovementAction, MovementGoal
+from ur5e_station_msgs.srv import SpawnBottle, SpawnBottleRequest
+
+from model_spawner.bottle import BottleSpec, bottle_urdf
+from ur5e_controller import picklog
+from ur5e_motion.ros.action_client import SimpleActionClient
+
+
+def node_pid(name):
+    uri = rosgraph.Master("/test_restart").lookupNode(name)
+    return xmlrpc.client.ServerProxy(uri).getPid("/test_restart")[2]
+
+
+class TestRestart(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("test_restart")
+        cls.log_path = rospy.get_param("~pick_log")
+        cls.truth, cls.status = None, None
+        rospy.Subscriber("sim/ground_truth", BottleStateArray, lambda m: setattr(cls, "truth", m), queue_size=1)
+        rospy.Subscriber("controller/status", ControllerStatus, lambda m: setattr(cls, "status", m), queue_size=5)
+        cls.move = SimpleActionClient("movement", MovementAction)
+        assert cls.move.wait_for_server(rospy.Duration(300)), "no movement server"
+        w0 = time.time()
+        while cls.status is None and time.time() - w0 < 300:
+            time.sleep(0.2)
+        assert cls.status is not None, "the controller never came up"
+        cls.spawn = rospy.ServiceProxy("sim/spawn_bottle", SpawnBottle)
+
+    def bottle(self, bid):
+        for b in (self.truth.bottles if self.truth else []):
+            if b.id == bid:
+                return b
+        return None
+
+    def wait_for(self, cond, sim_seconds, what):
+        t0 = rospy.get_time()
+        while not cond():
+            if rospy.get_time() - t0 > sim_seconds:
+                self.fail(f"{what} not within {sim_seconds} s of sim time")
+            time.sleep(0.05)
+
+    def test_killed_controller_places_the_held_bottle_after_its_respawn(self):
+        res = self.spawn(SpawnBottleRequest(name="held", model_xml=bottle_urdf(BottleSpec()),
+                                            pose=Pose(Point(0.1, 0.5, 0.7505), Quaternion(0, 0, 0, 1)),
+                                            color=ColorRGBA(0.2, 0.6, 0.9, 1), lip_diameter=0.02,
+                                            height=BottleSpec().height))
+        self.assertTrue(res.success, res.message)
+        self.wait_for(lambda: self.bottle(res.id) is not None, 5, "the spawned bottle in the ground truth")
+        lip = self.bottle(res.id).lip
+        g = MovementGoal(frame_id="world", x=lip.x, y=lip.y, z=lip.z, pick=True, max_duration=5.0,
+                         close_gripper_time=rospy.get_time() + 3.0)
+        self.move.send_goal(g)
+        self.assertTrue(self.move.wait_for_result(rospy.Duration(60)), "the test's own pick did not end")
+        self.assertTrue(self.move.get_result().success, self.move.get_result().reason)
+        self.assertEqual(self.bottle(res.id).state, BottleState.GRASPED)
+        pid = node_pid("/controller")
+        os.kill(pid, signal.SIGKILL)  # a crash: no shutdown hooks, the log is what it was
+        self.wait_for(lambda: self.bottle(res.id).state == BottleState.IN_BIN, 120,
+                      f"the respawned controller placing the held bottle (state {self.bottle(res.id).state})")
+        self.assertNotEqual(node_pid("/controller"), pid, "the controller was not respawned")
+        # the controller logs the place once its motion (release, lift, home) has ended
+        self.wait_for(lambda: any(r["kind"] == "note" for r in picklog.read(self.log_path)), 30,
+                      "the pick log's row for the bottle placed at start")
+        rows = picklog.read(self.log_path)
+        starts = [r for r in rows if r["kind"] == "start"]
+        self.assertGreaterEqual(len(starts), 2, f"the pick log lost the first start or never saw the second: {rows}")
+        notes = [r for r in rows if r["kind"] == "note" and "held at start" in r["reason"]]
+        self.assertTrue(notes and notes[-1]["success"], f"no successful 'placed a bottle held at start' row: {rows}")
+
+    def test_z_movement_server_respawns_and_serves_again(self):
+        pid = node_pid("/movement")
+        os.kill(pid, signal.SIGKILL)
+        t0 = time.time()
+        while time.time() - t0 < 120:
+            try:
+                if node_pid("/movement") != pid:
+                    break
+            except Exception:
+                pass
+            time.sleep(0.5)
+        self.assertNotEqual(node_pid("/movement"), pid, "the movement server was not respawned")
+        self.assertTrue(self.move.wait_for_server(rospy.Duration(120)), "the respawned movement server is not up")
+        g = MovementGoal(frame_id="world", x=0.55, y=0.0, z=1.05, pick=False, max_duration=10.0)  # the place point
+        self.move.send_goal(g)
+        self.assertTrue(self.move.wait_for_result(rospy.Duration(60)), "no result from the respawned server")
+        self.assertTrue(self.move.get_result().success, self.move.get_result().reason)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("ur5e_station_tools", "test_restart", TestRestart)

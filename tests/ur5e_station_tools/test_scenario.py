@@ -1,0 +1,71 @@
+"""Scenario files: defaults, validation, unknown keys are errors, launch arguments."""
+import glob
+import os
+
+import numpy as np
+import pytest
+
+from conftest import SRC
+from ur5e_station_tools.scenario import ScenarioError, load, speed_at, to_launch_args, validate
+
+SCENARIOS = sorted(glob.glob(os.path.join(SRC, "ur5e_station_tools", "scenarios", "*.yaml")))
+
+
+def test_defaults_are_the_originals_operating_point():
+    s = validate({})
+    assert s["belt"]["speed"] == 0.10 and s["bottles"]["spacing"] == 0.05 and s["gripper"]["closing_time"] == 0.85
+    assert s["pick"] == {"mode": "auto", "strategy": "wait", "horizon": 0.0, "home_joints": None,
+                         "follow_correction": False}
+
+
+@pytest.mark.parametrize("path", SCENARIOS)
+def test_shipped_scenarios_are_valid(path):
+    s = load(path)
+    args = to_launch_args(s)
+    assert args["belt_speed"] == s["belt"]["speed"] and args["seed"] == s["seed"]
+
+
+@pytest.mark.parametrize("raw, fragment", [
+    ({"belts": {}}, "unknown key 'belts'"),
+    ({"belt": {"sped": 0.1}}, "unknown key 'belt.sped'"),
+    ({"belt": {"speed": "fast"}}, "'belt.speed' must be a number"),
+    ({"belt": {"shape": "zigzag"}}, "belt.shape"),
+    ({"duration": -5}, "'duration' = -5 is out of range"),
+    ({"camera": {"width": 64.5}}, "'camera.width' must be an integer"),
+    ({"pick": {"mode": "telepathy"}}, "pick.mode"),
+    ({"belt": {"speed_changes": [[1, 0.2, 3]]}}, "speed_changes"),
+    ({"bottles": "many"}, "'bottles' must be a mapping"),
+    ([1, 2], "mapping"),
+    ({"pick": {"home_joints": [1, 2]}}, "pick.home_joints"),
+    ({"pick": {"follow_correction": "yes"}}, "pick.follow_correction"),
+    ({"pick": {"home_joints": "up"}}, "pick.home_joints"),
+    ({"pick": {"home_joints": [0, 0, 0, 0, 0, float("nan")]}}, "pick.home_joints"),
+])
+def test_bad_scenarios_say_what_is_wrong(raw, fragment):
+    with pytest.raises(ScenarioError, match=fragment.replace(".", r"\.").replace("(", r"\(")):
+        validate(raw)
+
+
+def test_speed_changes_apply_in_order():
+    s = validate({"belt": {"speed": 0.1, "speed_changes": [[50, 0.3], [20, 0.2]]}})
+    assert speed_at(s, 10) == 0.1 and speed_at(s, 30) == 0.2 and speed_at(s, 60) == 0.3
+
+
+def test_a_broken_file_names_itself(tmp_path):
+    p = tmp_path / "s.yaml"
+    p.write_text("belt: {speed: [\n")
+    with pytest.raises(ScenarioError, match="not valid yaml"):
+        load(str(p))
+    p.write_text("gripper: {closing: 1}\n")
+    with pytest.raises(ScenarioError, match=str(p)):
+        load(str(p))
+
+
+def test_an_observation_pose_goes_to_the_launch_only_when_the_scenario_names_one():
+    from ur5e_station_tools.scenario import pick_launch_args
+
+    args = pick_launch_args(validate({"pick": {"strategy": "follow"}}))
+    assert args["strategy"] == "follow" and args["picking"] is True and "home_joints" not in args
+    args = pick_launch_args(validate({"pick": {"home_joints": [1.5, -1.5, 1, -1.2, -1.3, -1.6]}}))
+    from ur5e_motion.observation import parse_home_joints
+    np.testing.assert_allclose(parse_home_joints(args["home_joints"]), [1.5, -1.5, 1, -1.2, -1.3, -1.6])

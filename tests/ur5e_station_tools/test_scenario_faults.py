@@ -1,0 +1,70 @@
+"""The scenario's faults section (ur5e_station_tools.scenario): shape, defaults, errors naming the
+key, what the runner sends to the simulator; and the same faults pass the simulator's checks."""
+import os
+
+import pytest
+
+from conftest import SRC
+from ur5e_pybullet.faults import make_fault
+from ur5e_station_tools.scenario import ScenarioError, detector_kills, fault_requests, load, validate
+
+FAULTS_YAML = os.path.join(SRC, "ur5e_station_tools", "scenarios", "faults.yaml")
+
+
+def test_no_faults_by_default():
+    s = validate({})
+    assert all(v == [] for v in s["faults"].values())
+    assert fault_requests(s) == [] and detector_kills(s) == []
+
+
+def test_faults_are_sorted_with_defaults_filled_in():
+    s = validate({"faults": {
+        "gripper_slow": [{"t": 30, "duration": 10, "factor": 2}],
+        "camera_latency": [{"t": 0, "latency": 0.1}],
+        "nudge": [{"t": 20, "x": 0.1, "dy": -0.02}, {"t": 5, "x": 0, "dy": 0.02}],
+        "kill_detector": [50, 12.5],
+    }})
+    assert fault_requests(s) == [
+        ("camera_latency", 0.0, 0.0, {"latency": 0.1, "jitter": 0.0, "distribution": "uniform"}),
+        ("nudge", 5.0, 0.0, {"x": 0.0, "dy": 0.02}),
+        ("nudge", 20.0, 0.0, {"x": 0.1, "dy": -0.02}),
+        ("gripper_slow", 30.0, 10.0, {"factor": 2.0}),
+    ]
+    assert detector_kills(s) == [12.5, 50.0]
+
+
+@pytest.mark.parametrize("faults, fragment", [
+    ({"smoke": []}, "unknown key 'faults.smoke'"),
+    ({"belt_speed": []}, "unknown key 'faults.belt_speed'"),
+    ({"camera_dropout": {"t": 1}}, "'faults.camera_dropout' must be a list"),
+    ({"camera_dropout": [[1, 2]]}, "'faults.camera_dropout[0]' must be a mapping"),
+    ({"camera_dropout": [{"duration": 2}]}, "'faults.camera_dropout[0]' needs 't'"),
+    ({"camera_dropout": [{"t": 1, "length": 2}]}, "unknown key 'faults.camera_dropout[0].length'"),
+    ({"camera_dropout": [{"t": -1}]}, "'faults.camera_dropout[0].t' = -1 is out of range"),
+    ({"camera_latency": [{"t": 1}]}, "'faults.camera_latency[0]' needs 'latency'"),
+    ({"camera_latency": [{"t": 1, "latency": 0.1, "distribution": "pareto"}]}, "uniform or gaussian"),
+    ({"gripper_slow": [{"t": 1, "factor": 0.5}]}, "'faults.gripper_slow[0].factor' = 0.5 is out of range"),
+    ({"gripper_slow": [{"t": 1, "factor": "x"}]}, "must be a number"),
+    ({"lighting": [{"t": 1}]}, "at least one of ambient"),
+    ({"lighting": [{"t": 1, "color": [1, 1]}]}, "list of 3 numbers"),
+    ({"lighting": [{"t": 1, "direction": [0, 0, 0]}]}, "zero vector"),
+    ({"nudge": [{"t": 1, "dy": 0.02}]}, "'faults.nudge[0]' needs 'x'"),
+    ({"nudge": [{"t": 1, "x": 0, "dy": 0.5}]}, "out of range"),
+    ({"nudge": [{"t": 1, "x": 0, "dy": 0.0}]}, "too small"),
+    ({"kill_detector": [[1]]}, "'faults.kill_detector' must be a list of times"),
+    ({"kill_detector": [-3]}, ">= 0"),
+])
+def test_bad_faults_say_what_is_wrong(faults, fragment):
+    with pytest.raises(ScenarioError) as e:
+        validate({"faults": faults})
+    assert fragment in str(e.value)
+
+
+def test_the_faults_scenario_has_every_fault_and_the_simulator_accepts_them():
+    s = load(FAULTS_YAML)
+    assert s["belt"]["speed"] == 0.10 and s["belt"]["speed_changes"], "a belt change belongs to the soak too"
+    kinds = {k for k, _, _, _ in fault_requests(s)}
+    assert kinds == {"camera_dropout", "camera_latency", "gripper_slow", "lighting", "nudge"}
+    assert detector_kills(s)
+    for kind, t, duration, params in fault_requests(s):
+        make_fault(kind, t, duration, params)   # what sim/inject_fault checks

@@ -1,0 +1,163 @@
+"""The demo report from a hand-made recording: success from the simulator's states, causes,
+prediction errors, missed bottles, identity scores."""
+import math
+
+import numpy as np
+import pytest
+
+from ur5e_controller.tracking import CameraModel
+from ur5e_station_tools.evaluation import station_report as sr
+from ur5e_station_tools.evaluation.synthetic import look_down_pose
+
+V = 0.1
+Y = 0.5
+Z = 0.9
+
+
+def lip(bid, t):
+    """Bottle bid on the belt at time t (world): x = -0.5 + 0.1 (t - 2 bid)."""
+    return np.array([-0.5 + V * (t - 2.0 * bid), Y, Z])
+
+
+def recording():
+    rec = sr.Recording(t_start=0.0, t_end=60.0, wall_seconds=120.0)
+    states = {1: sr.ON_BELT, 2: sr.ON_BELT, 3: sr.ON_BELT, 4: sr.ON_BELT}
+    for k in range(0, 601):
+        t = k * 0.1
+        if t >= 12.0:
+            states[1] = sr.IN_BIN
+        if t >= 40.0:
+            states[3] = sr.DISCARDED
+        ids = np.array(sorted(states))
+        rec.truth.append(sr.TruthSample(t, ids, np.array([lip(i, t) for i in ids]), np.array([states[i] for i in ids])))
+    rec.events += [sr.BottleEvent(0.0, i, "spawned", sr.ON_BELT) for i in (1, 2, 3, 4)]
+    rec.events += [sr.BottleEvent(12.0, 1, "state", sr.IN_BIN), sr.BottleEvent(40.0, 3, "state", sr.DISCARDED)]
+    # pick 1: bottle 1, predicted 2 mm off, placed (in the bin at 12 s)
+    rec.picks.append(sr.Pick(1, 11, sent=5.0, result=11.0, success_reported=True, cause="", reason="",
+                             predicted=lip(1, 7.5) + [0.002, 0, 0], predicted_time=7.5, horizon=2.5))
+    # pick 2: bottle 2, the gripper closed on nothing, the prediction 25 mm off: a prediction failure
+    rec.picks.append(sr.Pick(2, 12, sent=14.0, result=18.0, success_reported=False, cause="grasp",
+                             reason="the gripper closed on nothing", predicted=lip(2, 16.5) + [0.025, 0, 0],
+                             predicted_time=16.5, horizon=2.5))
+    # pick 3: no goal (reach)
+    rec.picks.append(sr.Pick(3, 14, sent=None, result=20.0, success_reported=False, cause="reach", reason="out of reach"))
+    return rec
+
+
+def test_success_is_judged_from_the_bin_and_failures_get_causes():
+    out = sr.build(recording())
+    r = out["report"]
+    assert r["attempts"] == 3 and r["goals_sent"] == 2
+    assert r["successes"] == 1
+    assert r["success_rate"] == pytest.approx(1 / 3, abs=1e-3)
+    assert r["picks_per_min"] == pytest.approx(1.0)
+    assert r["misses_by_cause"]["prediction"] == 1, "a grasp failure with a 25 mm prediction error is the prediction's"
+    assert r["misses_by_cause"]["reach"] == 1
+    assert r["misses_by_cause"]["grasp"] == 0
+    assert r["pred_err_mm_p50"] == pytest.approx((2.0 + 25.0) / 2, abs=0.01)
+    assert r["real_time_factor"] == pytest.approx(0.5)
+    rows = out["picks"]
+    assert rows[0]["bottle"] == 1 and rows[0]["success"]
+    assert rows[1]["bottle"] == 2 and not rows[1]["success"]
+
+
+def test_reported_success_without_a_bottle_in_the_bin_is_not_a_success():
+    rec = recording()
+    rec.picks[1].success_reported = True
+    rec.picks[1].cause = ""
+    r = sr.build(rec)["report"]
+    assert r["successes"] == 1
+    assert r["misses_by_cause"]["place"] == 1
+
+
+def test_every_bottle_not_in_the_bin_gets_a_reason():
+    r = sr.build(recording())["report"]
+    assert r["bottles_spawned"] == 4 and r["bottles_in_bin"] == 1
+    reasons = r["bottles_missed"]["reasons"]
+    assert reasons == {"failed pick (prediction)": 1, "not attempted (passed the belt's end)": 1}
+    assert r["bottles_missed"]["total"] == 2
+    assert r["bottles_on_belt_at_end"] == 1
+
+
+def test_the_audit_accounts_for_every_spawned_bottle_and_finds_drops_outside_the_bin():
+    rec = recording()
+    r = sr.build(rec)["report"]
+    a = r["audit"]
+    assert a["spawned"] == a["in_bin"] + a["missed"] + a["on_belt_or_held_at_end"] + a["unaccounted"]
+    assert r["bottles_unaccounted"] == 0 and r["dropped_outside_bin"] == 0
+    # bottle 2 grasped, then on the floor; bottle 5 spawned but never seen again
+    rec.events += [sr.BottleEvent(15.0, 2, "state", sr.GRASPED), sr.BottleEvent(17.0, 2, "state", sr.FALLEN),
+                   sr.BottleEvent(30.0, 5, "spawned", sr.ON_BELT)]
+    rec.passed = [(25.0, 15, "not chosen (one bottle at a time)"), (26.0, 16, "the arm was busy with other picks "
+                                                                              "for 3.0 of the 4.0 s it was tracked")]
+    rec.controller_starts = 2
+    r = sr.build(rec)["report"]
+    assert r["dropped_outside_bin"] == 1 and r["audit"]["dropped_outside_bin_ids"] == [2]
+    assert r["bottles_unaccounted"] == 1 and r["audit"]["unaccounted_ids"] == [5]
+    assert r["controller_passed"] == {"not chosen": 1, "the arm was busy": 1}
+    assert r["controller_restarts"] == 1
+    # a bottle already on the belt when the recording began (no spawn event): still accounted for
+    for smp in rec.truth:
+        smp.ids = np.r_[smp.ids, 9]
+        smp.lips = np.vstack([smp.lips, [[0.0, -Y, Z]]])
+        smp.states = np.r_[smp.states, sr.ON_BELT]
+    a = sr.build(rec)["report"]["audit"]
+    assert a["spawned_before_recording"] == 1 and a["on_belt_or_held_at_end"] == 2
+    assert a["spawned"] == a["in_bin"] + a["missed"] + a["on_belt_or_held_at_end"] + a["unaccounted"]
+    # a bottle spawned after the last ground-truth sample (the run ended first): on the belt, not lost
+    rec.events.append(sr.BottleEvent(rec.truth[-1].stamp + 0.02, 6, "spawned", sr.ON_BELT))
+    a = sr.build(rec)["report"]["audit"]
+    assert a["unaccounted_ids"] == [5] and a["on_belt_or_held_at_end"] == 3
+    assert a["spawned"] == a["in_bin"] + a["missed"] + a["on_belt_or_held_at_end"] + a["unaccounted"]
+
+
+def test_truth_is_interpolated_between_samples():
+    s = sr.truth_at(recording().truth, 3.05)
+    j = list(s.ids).index(2)
+    assert s.lips[j] == pytest.approx(lip(2, 3.05))
+
+
+def test_idf1_counts_identity_switches():
+    rec = recording()
+    K = [554.0, 0, 319.5, 0, 554.0, 239.5, 0, 0, 1]
+    cam = CameraModel.from_camera_info(640, 480, K, [0, 0, 0, 0, 0])
+    T = look_down_pose(0.95, Y, Z + 0.45)
+    for k in range(30):
+        t = 20.0 + k / 15.0
+        s = sr.truth_at(rec.truth, t)
+        on = s.states == sr.ON_BELT
+        vis = cam.in_view(s.lips[on], T, 10.0)
+        ids, pts = s.ids[on][vis], s.lips[on][vis]
+        assert len(ids) >= 1
+        rec.frames.append(sr.Frame(t, T, [100 + int(i) for i in ids], pts, 0.02))
+    good = sr.build(rec, cam)["report"]
+    assert good["idf1"] == pytest.approx(1.0) and good["id_switches"] == 0
+    assert good["perception_latency_ms_p50"] == pytest.approx(20.0)
+    # swap identities half way: IDF1 drops
+    for f in rec.frames[15:]:
+        f.hyp_ids = [i + 50 for i in f.hyp_ids]
+    bad = sr.build(rec, cam)["report"]
+    assert bad["idf1"] < 0.8 and bad["id_switches"] >= 1
+
+
+def test_markdown_names_the_figures():
+    rep = sr.build(recording())["report"]
+    scen = {"belt": {"speed": 0.1, "shape": "straight"}, "bottles": {"spacing": 0.05}, "gripper": {"closing_time": 0.85},
+            "seed": 1}
+    md = sr.markdown(rep, scen, {"plots": "plots.png"})
+    assert "success_rate" in md and "prediction 1" in md and "plots.png" in md
+    assert not math.isnan(rep["pred_err_mm_p50"])
+
+
+def test_a_corrected_follow_is_judged_by_what_the_arm_went_for_and_the_goal_s_error_is_kept():
+    rec = recording()
+    # pick 1 was corrected in flight: the goal said 6 mm off, the correction brought it to 2 mm
+    rec.picks[0].goal_predicted = lip(1, 7.5) + [0.006, 0.0, 0.0]
+    out = sr.build(rec)
+    r = out["report"]
+    assert r["follow_corrections"] == 1
+    assert r["pred_err_mm_p50"] == pytest.approx((2.0 + 25.0) / 2, abs=0.01)
+    assert r["goal_pred_err_mm_p50"] == pytest.approx((6.0 + 25.0) / 2, abs=0.01)
+    row = out["picks"][0]
+    assert row["corrected"] and row["goal_pred_err_xyz_mm"] == pytest.approx([-6.0, 0.0, 0.0], abs=1e-6)
+    assert not out["picks"][1]["corrected"] and out["picks"][1]["goal_pred_err_xyz_mm"] is None
