@@ -21,6 +21,17 @@ tells the controller side that it happens (it has to notice from its own inputs)
     belt_speed       the belt ramps to `speed` (m/s) at `start` and, with a duration, back to the
                      speed it had before at the end (what sim/set_belt_speed does, on a schedule)
 
+Kinds of the `driver:=real` profile only (ur5e_pybullet.ur_driver; refused under `legacy`):
+
+    protective_stop  the robot protective-stops at `start`: the arm stops, the External Control
+                     program stops; until ur_hardware_interface/dashboard/unlock_protective_stop,
+                     then dashboard/play or resend_robot_program (duration must be 0)
+    program_stop     the External Control program stops at `start` (the arm stops); until play
+                     or resend_robot_program (duration must be 0)
+    speed_slider     the pendant's speed slider goes to `fraction` (0 to 1) at `start` and, with a
+                     duration, back to where it was before at the end (sim/set_speed_slider, on a
+                     schedule)
+
 `duration` 0 means to the end of the run (nudge: 0.5 s). Where faults of one kind overlap, the
 one that started last decides (dropouts add up; nudges and belt changes are separate events).
 The detector kill (kind `kill_detector` in scenarios) is not the simulator's: the scenario
@@ -43,7 +54,9 @@ from .bottles import ON_BELT
 from .camera import Lighting
 from .errors import SimError
 
-KINDS = ("camera_dropout", "camera_latency", "gripper_slow", "lighting", "nudge", "belt_speed")
+KINDS = ("camera_dropout", "camera_latency", "gripper_slow", "lighting", "nudge", "belt_speed",
+         "protective_stop", "program_stop", "speed_slider")
+DRIVER_KINDS = ("protective_stop", "program_stop", "speed_slider")   # driver:=real only
 RUNNER_KINDS = ("kill_detector",)   # applied by scripts/station_run.py, not by the simulator
 NUDGE_DURATION = 0.5                # s, a nudge's push when its duration is 0
 MAX_START = 1e7                     # s of sim time
@@ -110,6 +123,9 @@ _KEYS = {
     "lighting": ("ambient", "diffuse", "specular", "direction", "color"),
     "nudge": ("id", "x", "dy"),
     "belt_speed": ("speed",),
+    "protective_stop": (),
+    "program_stop": (),
+    "speed_slider": ("fraction",),
 }
 
 
@@ -118,8 +134,10 @@ def _params(kind: str, params: dict) -> dict:
     if unknown:
         known = ", ".join(_KEYS[kind]) or "none"
         raise FaultError(f"{kind}: unknown parameter(s) {', '.join(map(str, unknown))} (known: {known})")
-    if kind == "camera_dropout":
+    if kind in ("camera_dropout", "protective_stop", "program_stop"):
         return {}
+    if kind == "speed_slider":
+        return {"fraction": _number(kind, params, "fraction", 0.0, 1.0)}
     if kind == "camera_latency":
         out = {"latency": _number(kind, params, "latency", 0.0, 10.0),
                "jitter": _number(kind, params, "jitter", 0.0, 10.0, default=0.0),
@@ -174,6 +192,10 @@ def make_fault(kind: str, start: float, duration: float = 0.0, params: Optional[
         if not 0.0 <= v <= hi:
             raise FaultError(f"{kind}: '{name}' = {v} s must be within [0, {hi:g}] s"
                              + (" (0: to the end of the run)" if name == "duration" else ""))
+    if kind in ("protective_stop", "program_stop") and duration != 0:
+        raise FaultError(f"{kind}: 'duration' must be 0: it lasts until "
+                         + ("unlock_protective_stop and play" if kind == "protective_stop" else "play")
+                         + " (ur_hardware_interface/dashboard/...)")
     if params is None:
         params = {}
     if not isinstance(params, dict):
@@ -294,9 +316,16 @@ class FaultInjector:
         self._pushes: List[_Push] = []
         self._belt_events: List[Tuple[float, int, Fault]] = []   # (time, 0 start / 1 end, fault)
         self._belt_before: Dict[int, float] = {}
+        self._driver_events: List[Tuple[float, int, Fault]] = []   # (time, 0 start / 1 end, fault)
+        self._slider_before: Dict[int, float] = {}
+        self.driver = None   # the ur_driver.URRobot of driver:=real (attach_driver)
         self.log: List[Tuple[float, str]] = []   # (sim t, what happened), for the bridge to log
         for f in faults:
             self.add(f, 0.0)
+
+    def attach_driver(self, driver) -> None:
+        """The robot's driver state (ur_driver.URRobot) the driver kinds act on."""
+        self.driver = driver
 
     @property
     def pending(self) -> bool:
@@ -315,6 +344,11 @@ class FaultInjector:
             if not math.isinf(fault.end):
                 self._belt_events.append((fault.end, 1, fault))
             self._belt_events.sort(key=lambda e: (e[0], e[1]))
+        elif fault.kind in DRIVER_KINDS:
+            self._driver_events.append((fault.start, 0, fault))
+            if fault.kind == "speed_slider" and not math.isinf(fault.end):
+                self._driver_events.append((fault.end, 1, fault))
+            self._driver_events.sort(key=lambda e: (e[0], e[1]))
         self._next_change = min(self._next_change, fault.start)
         return fault
 
@@ -360,11 +394,29 @@ class FaultInjector:
                 v = self._belt_before.pop(id(f), belt.setpoint)
                 belt.set_speed(v)
                 self.log.append((t, f"fault {f.kind} over: belt back to {v:.3f} m/s"))
+        while self._driver_events and self._driver_events[0][0] <= t + 1e-9:
+            self._driver_event(t, *self._driver_events.pop(0)[1:])
         for p in self._pushes:
             if not p.done and p.fault.start <= t + 1e-9:
                 self._push(p, t)
         if any(p.done for p in self._pushes):
             self._pushes = [p for p in self._pushes if not p.done]
+
+    def _driver_event(self, t: float, what: int, f: Fault) -> None:
+        d = self.driver
+        if d is None:
+            self.log.append((t, f"fault {f.kind}: needs the driver:=real profile; ignored"))
+            return
+        if f.kind == "protective_stop":
+            self.log.append((t, f"fault protective_stop: {d.protective_stop(t)}"))
+        elif f.kind == "program_stop":
+            self.log.append((t, f"fault program_stop: {d.program_stop(t)}"))
+        elif what == 0:
+            self._slider_before[id(f)] = d.slider
+            self.log.append((t, f"fault speed_slider: {d.set_speed_slider(f.params['fraction'], t)}"))
+        else:
+            v = self._slider_before.pop(id(f), d.slider)
+            self.log.append((t, f"fault speed_slider over: {d.set_speed_slider(v, t)} again"))
 
     def _update(self, t: float) -> None:
         """Re-evaluate the state faults (gripper, lighting) at a start or end time."""

@@ -129,6 +129,20 @@ class PiecewiseTrajectory:
         return cls(np.array([0.0, T]), [c])
 
     @classmethod
+    def jtc_stop(cls, q: np.ndarray, qd: np.ndarray, duration: float) -> "PiecewiseTrajectory":
+        """The joint_trajectory_controller's stop (setHoldPosition): the quintic from (q, qd, 0)
+        to (q, -qd, 0) over 2 x duration, of which the first half is kept; it comes to rest after
+        `duration` s, 5/8 x qd x duration further on (and ends with an acceleration of -1.5 qd /
+        duration, as upstream's does). duration <= 0 holds q at once."""
+        q, qd = np.asarray(q, float), np.asarray(qd, float)
+        T = float(duration)
+        if not T > 0:
+            return cls.hold(q)
+        c = np.zeros((6, len(q)))
+        c[0], c[1], c[3], c[4] = q, qd, -qd / (2.0 * T * T), qd / (8.0 * T ** 3)
+        return cls(np.array([0.0, T]), [c])
+
+    @classmethod
     def hold(cls, q: np.ndarray) -> "PiecewiseTrajectory":
         c = np.zeros((6, len(q)))
         c[0] = q
