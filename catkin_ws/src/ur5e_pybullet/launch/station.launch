@@ -7,6 +7,7 @@
     roslaunch ur5e_pybullet station.launch                      headless
     roslaunch ur5e_pybullet station.launch gui:=true            with rviz (needs a display)
     roslaunch ur5e_pybullet station.launch belt_shape:=arc belt_length:=1.6 belt_speed:=0.2
+    roslaunch ur5e_pybullet station.launch driver:=real         the real drivers' contracts
 -->
 <launch>
   <!-- viewing -->
@@ -18,6 +19,7 @@
   <arg name="physics_hz" default="240" doc="fixed physics step rate (Hz)"/>
   <arg name="render_process" default="true" doc="render camera frames in separate processes (on the other CPU core)"/>
   <arg name="seed" default="1" doc="random seed of the spawner and the camera noise"/>
+  <arg name="driver" default="legacy" doc="driver profile of the simulator: legacy (today's interfaces) or real (the contracts of ur_robot_driver and robotiq_2f_gripper_action_server: config/driver_real.yaml, docs/simulation.md 'Driver profiles')"/>
   <!-- belt -->
   <arg name="belt_shape" default="straight" doc="conveyor shape: straight or arc"/>
   <arg name="belt_length" default="2.0" doc="conveyor path length (m)"/>
@@ -94,6 +96,15 @@
     <rosparam if="$(eval camera_truth_file != '')" command="load" ns="camera" file="$(arg camera_truth_file)"/>
     <param name="gripper/closing_time" value="$(arg gripper_closing_time)"/>
     <param name="faults_file" value="$(arg faults_file)"/>
+    <param name="driver" value="$(arg driver)"/>
+    <rosparam if="$(eval driver == 'real')" command="load" file="$(find ur5e_pybullet)/config/driver_real.yaml"/>
+  </node>
+
+  <!-- driver:=real: no finger joints on /joint_states (as on the real cell); the simulator
+       publishes them on sim/gripper_joint_states, and this second publisher gives rviz their TF -->
+  <node if="$(eval driver == 'real')" name="gripper_state_publisher" pkg="robot_state_publisher" type="robot_state_publisher">
+    <param name="publish_frequency" value="50"/>
+    <remap from="joint_states" to="sim/gripper_joint_states"/>
   </node>
 
   <node if="$(arg calibrated)" name="camera_mount_publisher" pkg="ur5e_station_description" type="camera_mount_publisher">
@@ -113,6 +124,9 @@
   </node>
 
   <include if="$(arg picking)" file="$(find ur5e_controller)/launch/controller.launch">
+    <arg name="driver" value="legacy"/>
+    <!-- the simulator's gripper differs from run to run: its measured closing time is kept per launch -->
+    <arg name="closing_time_file" value="{log_dir}/{run_id}/gripper_closing_time.yaml"/>
     <arg name="mode" value="$(arg mode)"/>
     <arg name="panel" value="$(arg panel)"/>
     <arg name="panel_x" value="$(eval 1280 if arg('gui') else 0)"/>

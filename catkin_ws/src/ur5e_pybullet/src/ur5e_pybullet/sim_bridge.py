@@ -19,6 +19,21 @@ Offers (names relative to the node's namespace):
   diagnostics                 diagnostic_msgs/DiagnosticArray each sim second: real-time factor,
                               render and physics cost (the figures scripts/bench sim reports)
 
+With ~driver real (station.launch driver:=real) it behaves like the real drivers instead
+(ur5e_pybullet.robotiq, ur5e_pybullet.ur_driver; docs/simulation.md, "Driver profiles"):
+  joint_states                the six arm joints only, at ~ur/joint_state_rate (500 Hz) of sim time,
+                              in ros_control's (alphabetical) order
+  sim/gripper_joint_states    the finger joints (for a robot_state_publisher feeding rviz)
+  speed_scaling_factor        std_msgs/Float64 at ~ur/speed_scaling_rate
+  ur_hardware_interface/robot_program_running  std_msgs/Bool, latched
+  ur_hardware_interface/robot_mode, .../safety_mode   ur_dashboard_msgs, latched, on change
+  ur_hardware_interface/dashboard/unlock_protective_stop, .../dashboard/play,
+  ur_hardware_interface/resend_robot_program   std_srvs/Trigger
+  sim/set_speed_slider        ur5e_station_msgs/SetSpeedSliderFraction: the pendant's slider
+  <~gripper_name>             control_msgs/GripperCommand as robotiq_2f_gripper_action_server
+                              (~min_gap, ~max_gap, ~min_effort, ~max_effort)
+and no gripper_controller/gripper_cmd.
+
 Bad input is refused with a reason: trajectory goals (validate_points; also a start more than
 ~max_start_delay ahead or longer than ~max_trajectory_duration), gripper goals, service requests
 (spawns at NaN or beyond MAX_SPAWN_DISTANCE); a cancel stamped ahead of the clock counts as now.
@@ -51,6 +66,8 @@ from control_msgs.msg import (
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Bool, Float64
+from std_srvs.srv import Trigger, TriggerResponse
 from trajectory_msgs.msg import JointTrajectoryPoint
 from ur5e_station_msgs.msg import BottleEvent, BottleState, BottleStateArray
 from ur5e_station_msgs.srv import (
@@ -60,20 +77,26 @@ from ur5e_station_msgs.srv import (
     InjectFaultResponse,
     SetBeltSpeed,
     SetBeltSpeedResponse,
+    SetSpeedSliderFraction,
+    SetSpeedSliderFractionResponse,
     SpawnBottle,
     SpawnBottleResponse,
 )
+from ur_dashboard_msgs.msg import RobotMode, SafetyMode
 from visualization_msgs.msg import Marker, MarkerArray
 
 from . import conversions as cv
 from .bottles import STATE_NAMES
 from .camera import CameraIntrinsics, Lighting
 from .errors import SimError, TrajectoryError
-from .faults import FaultError, load_schedule, make_fault, params_from_yaml
+from .faults import DRIVER_KINDS, FaultError, load_schedule, make_fault, params_from_yaml
+from .robotiq import STATUS_RATE, Registers2F85, ServerLogic, ServerParams
 from .simulation import ARM_JOINTS, SimConfig, Simulation
 from .trajectory import PiecewiseTrajectory, validate_points
+from .ur_driver import NOT_RUNNING, DriverError, JointStateResampler, URRobot
 
 MAX_SPAWN_DISTANCE = 50.0  # m from the world origin along any axis: a spawn further away is refused
+DRIVERS = ("legacy", "real")  # ~driver: the simulator's profile (docs/simulation.md, "Driver profiles")
 
 
 def _resolve_url(url: str, rp: rospkg.RosPack) -> str:
@@ -159,11 +182,18 @@ class SimBridge:
             self.claimed = CameraIntrinsics(w, h, c.fx * sx, c.fy * sy, (c.cx + 0.5) * sx - 0.5,
                                             (c.cy + 0.5) * sy - 0.5, c.D)
         belt_w = float(g("belt/width", layout["conveyor"]["width"]))
+        self.driver = g("driver", "legacy")
+        if self.driver not in DRIVERS:
+            raise SimError(f"~driver must be one of {', '.join(DRIVERS)}, got {self.driver!r}")
+        self.real = self.driver == "real"
         faults_file = g("faults_file", "")
         try:
             faults = load_schedule(faults_file) if faults_file else []
         except FaultError as e:
             raise SimError(f"~faults_file: {e}") from e
+        bad = sorted({f.kind for f in faults if f.kind in DRIVER_KINDS}) if not self.real else []
+        if bad:
+            raise SimError(f"~faults_file: {', '.join(bad)} need(s) the driver:=real profile (~driver is {self.driver})")
         self.cfg = SimConfig(
             urdf=urdf, find_package=self.rp.get_path, prefix=self.prefix,
             physics_hz=float(g("physics_hz", 240.0)),
@@ -236,11 +266,178 @@ class SimBridge:
         self.arm_as = _ActionServer(
             g("arm_action", "scaled_pos_joint_traj_controller/follow_joint_trajectory"),
             FollowJointTrajectoryAction, self._arm_goal_cb, self._arm_cancel_cb, auto_start=False)
-        self.grip_as = _ActionServer(
-            g("gripper_action", "gripper_controller/gripper_cmd"), GripperCommandAction,
-            self._grip_goal_cb, self._grip_cancel_cb, auto_start=False)
+        if self.real:
+            self._init_real(g)
+            self.grip_as = _ActionServer(self.gripper_name, GripperCommandAction, self._rq_goal_cb,
+                                         self._rq_cancel_cb, auto_start=False)
+        else:
+            self.grip_as = _ActionServer(
+                g("gripper_action", "gripper_controller/gripper_cmd"), GripperCommandAction,
+                self._grip_goal_cb, self._grip_cancel_cb, auto_start=False)
         self.arm_as.start()
         self.grip_as.start()
+        rospy.loginfo("sim: driver profile %s", self.driver)
+
+    # ================================================================ driver:=real
+    def _init_real(self, g):
+        """The real drivers' contracts (docs/simulation.md, "Driver profiles")."""
+        try:
+            self.ur = URRobot(self.sim.arm, stop_time=float(g("ur/stop_time", 0.25)),
+                              start_delay=float(g("ur/program_start_delay", 0.5)),
+                              stop_trajectory_duration=float(g("ur/stop_trajectory_duration", 0.5)),
+                              goal_outcome=g("ur/program_stop_goal", "preempted"))
+            self.rq_params = ServerParams(float(g("min_gap", -0.017)), float(g("max_gap", 0.085)),
+                                          float(g("min_effort", 30.0)), float(g("max_effort", 100.0)))
+            self.js_resampler = JointStateResampler(float(g("ur/joint_state_rate", 500.0)))
+        except (DriverError, ValueError) as e:
+            raise SimError(f"driver:=real: {e}") from e
+        # the scaled_pos_joint_traj_controller's constraints (ur5e_controllers.yaml)
+        arm = self.sim.arm
+        arm.default_goal_tol = float(g("ur/constraints/goal", 0.1))
+        arm.default_goal_time_tol = float(g("ur/constraints/goal_time", 0.6))
+        arm.stopped_vel_tol = float(g("ur/constraints/stopped_velocity_tolerance", 0.05))
+        self.path_default = float(g("ur/constraints/trajectory", 0.2))
+        self.arm_fb_period = 1.0 / float(g("ur/action_monitor_rate", 20.0))
+        self.sim.faults.attach_driver(self.ur)
+        names = self.sim.arm_joint_names
+        self._js_order = sorted(range(len(names)), key=lambda i: names[i])   # ros_control's order
+        self._js_msg = JointState(name=[names[i] for i in self._js_order])
+        self.scaling_period = 1.0 / float(g("ur/speed_scaling_rate", 500.0))
+        self.rq_period = 1.0 / float(g("gripper_status_rate", STATUS_RATE))
+        self.gripper_name = g("gripper_name", "gripper")
+        self.rq_logic = ServerLogic(self.rq_params)
+        self.rq_hw = Registers2F85(self.sim.gripper)
+        self.rq_goal = None
+        ns = "ur_hardware_interface/"
+        self.pub_scaling = rospy.Publisher("speed_scaling_factor", Float64, queue_size=10)
+        self.pub_running = rospy.Publisher(ns + "robot_program_running", Bool, queue_size=10, latch=True)
+        self.pub_robot_mode = rospy.Publisher(ns + "robot_mode", RobotMode, queue_size=1, latch=True)
+        self.pub_safety_mode = rospy.Publisher(ns + "safety_mode", SafetyMode, queue_size=1, latch=True)
+        self.pub_grip_js = rospy.Publisher("sim/gripper_joint_states", JointState, queue_size=10)
+        self._published_modes = (None, None, None)
+        self._publish_driver_state()
+        rospy.Service("sim/set_speed_slider", SetSpeedSliderFraction, self._srv_slider)
+        rospy.Service(ns + "dashboard/unlock_protective_stop", Trigger, lambda req: self._trigger(self.ur.unlock))
+        rospy.Service(ns + "dashboard/play", Trigger, lambda req: self._trigger(self.ur.play))
+        rospy.Service(ns + "resend_robot_program", Trigger, lambda req: self._trigger(self.ur.resend_program))
+        rospy.loginfo("sim: driver:=real: joint states at %.0f Hz (arm only), speed scaling at %.0f Hz, gripper "
+                      "'%s' (gap %.3f..%.3f m, effort %.1f..%.1f N, status %.0f Hz)", self.js_resampler.rate,
+                      1.0 / self.scaling_period, self.gripper_name, self.rq_params.min_gap, self.rq_params.max_gap,
+                      self.rq_params.min_effort, self.rq_params.max_effort, 1.0 / self.rq_period)
+
+    def _publish_driver_state(self):
+        """robot_program_running, robot_mode, safety_mode: latched, each when it changes."""
+        ur = self.ur
+        now = (ur.program_running, ur.robot_mode, ur.safety_mode)
+        old = self._published_modes
+        if now[0] != old[0]:
+            self.pub_running.publish(Bool(data=now[0]))
+        if now[1] != old[1]:
+            self.pub_robot_mode.publish(RobotMode(mode=now[1]))
+        if now[2] != old[2]:
+            self.pub_safety_mode.publish(SafetyMode(mode=now[2]))
+        self._published_modes = now
+
+    def _trigger(self, fn):
+        """A std_srvs/Trigger service of the driver, run in the main loop at the current sim time."""
+        try:
+            ok, msg = self._run_in_loop(lambda: fn(self.sim.t))
+        except SimError as e:
+            return TriggerResponse(success=False, message=str(e))
+        (rospy.loginfo if ok else rospy.logwarn)("sim: %s: %s", fn.__name__, msg)
+        return TriggerResponse(success=ok, message=msg)
+
+    def _srv_slider(self, req):
+        f = req.speed_slider_fraction
+        try:
+            msg = self._run_in_loop(lambda: self.ur.set_speed_slider(f, self.sim.t))
+        except (DriverError, SimError) as e:
+            rospy.logwarn("sim: set_speed_slider refused: %s", e)
+            return SetSpeedSliderFractionResponse(success=False)
+        rospy.loginfo("sim: %s", msg)
+        return SetSpeedSliderFractionResponse(success=True)
+
+    def _real_after_step(self, sim, next_scaling, next_rq):
+        """After each physics step under driver:=real: the driver's events, joint states at its
+        rate, speed scaling, the gripper's status. Returns the next publication times."""
+        ur = self.ur
+        ur.step(sim.t)
+        if ur.outcomes:
+            for out, canceled in ur.outcomes:
+                self._finish_arm(out, canceled=canceled)
+            ur.outcomes.clear()
+        if ur.events:
+            for ev in ur.events:
+                rospy.logwarn("sim: t=%.3f s robot: %s (program running %s, safety mode %d)", ev.t, ev.message,
+                              ev.program_running, ev.safety_mode)
+            ur.events.clear()
+            self._publish_driver_state()
+        q, qd, eff = sim.arm.state()
+        with self._lock:
+            self._snapshot = (q, qd)
+        samples = self.js_resampler.add(sim.t, q, qd, eff)
+        if samples:
+            o, js = self._js_order, self._js_msg
+            for ts, qs, qds, es in samples:
+                js.header.stamp = rospy.Time(0, int(round(ts * 1e9)))   # k / rate s, to the ns
+                js.position, js.velocity, js.effort = qs[o].tolist(), qds[o].tolist(), es[o].tolist()
+                self.pub_js.publish(js)
+        if sim.t + 1e-9 >= next_scaling:
+            next_scaling += self.scaling_period
+            self.pub_scaling.publish(Float64(data=ur.speed_scaling))
+        if sim.t + 1e-9 >= next_rq:
+            next_rq += self.rq_period
+            self._rq_tick()
+        return next_scaling, next_rq
+
+    def _rq_goal_cb(self, gh):
+        cmd = gh.get_goal().command
+
+        def accept():
+            # a SimpleActionServer: a new goal preempts the active one (preemptCB: setPreempted)
+            if self.rq_goal is not None:
+                rospy.loginfo("%s: Preempted", self.gripper_name)
+                self.rq_goal.set_canceled(GripperCommandResult(), "")
+            gh.set_accepted("")
+            self.rq_goal = gh
+            regs, msg = self.rq_logic.goal(cmd.position, cmd.max_effort)
+            if regs is None:   # the real server's words; the goal stays active
+                rospy.logwarn(msg)
+                rospy.loginfo("%s No goal issued to gripper", self.gripper_name)
+            else:
+                rospy.loginfo(msg)
+                self.rq_hw.command(*regs)
+        self._calls.put(_Call(accept))
+
+    def _rq_cancel_cb(self, gh):
+        def cancel():   # preemptCB: the goal is preempted, the fingers go on to the last command
+            if self.rq_goal == gh:
+                rospy.loginfo("%s: Preempted", self.gripper_name)
+                gh.set_canceled(GripperCommandResult(), "")
+                self.rq_goal = None
+        self._calls.put(_Call(cancel))
+
+    def _rq_tick(self):
+        """A status of the gripper: analysisCB for the active goal, and the finger joint states."""
+        sim = self.sim
+        st = self.rq_hw.status(sim.t)
+        if self.rq_goal is not None:
+            what, r = self.rq_logic.status(st)
+            fields = dict(position=r.position, effort=r.effort, stalled=r.stalled, reached_goal=r.reached_goal)
+            if what == "succeeded":
+                rospy.loginfo("%s succeeded", self.gripper_name)
+                self.rq_goal.set_succeeded(GripperCommandResult(**fields), "")
+                self.rq_goal = None
+            elif what == "aborted":
+                rospy.logwarn("%s faulted with code: %x", self.gripper_name, st.gFLT)
+                self.rq_goal.set_aborted(GripperCommandResult(**fields), "")
+                self.rq_goal = None
+            else:
+                self.rq_goal.publish_feedback(GripperCommandFeedback(**fields))
+        (ql, qr), (vl, vr), (fl, fr) = sim.gripper.finger_positions()
+        js = JointState(name=sim.finger_joint_names, position=[ql, qr], velocity=[vl, vr], effort=[fl, fr])
+        js.header.stamp = cv.stamp(sim.t)
+        self.pub_grip_js.publish(js)
 
     @staticmethod
     def _load_yaml(path):
@@ -261,6 +458,11 @@ class SimBridge:
         res = FollowJointTrajectoryResult()
         names = list(goal.trajectory.joint_names)
         expected = self.sim.arm_joint_names
+        if self.real and not self.ur.accepts_goals:   # the controller_stopper stopped the controller
+            res.error_code, res.error_string = FollowJointTrajectoryResult.INVALID_GOAL, NOT_RUNNING
+            rospy.logerr("sim: scaled_pos_joint_traj_controller: %s", NOT_RUNNING)
+            gh.set_rejected(res, NOT_RUNNING)
+            return
         try:
             if len(set(names)) != len(names):
                 raise TrajectoryError(f"joint names repeat: {names}", TrajectoryError.INVALID_JOINTS)
@@ -296,6 +498,10 @@ class SimBridge:
             ptol = {t.name: t for t in goal.path_tolerance}
             goal_tol = np.array([tol[n].position if n in tol else 0.0 for n in expected])
             path_tol = np.array([ptol[n].position if n in ptol else 0.0 for n in expected]) if ptol else None
+            if self.real:   # the JTC's: 0 the controller's default, < 0 none
+                goal_tol = np.where(goal_tol < 0, np.inf, goal_tol)
+                p = np.zeros(len(expected)) if path_tol is None else path_tol
+                path_tol = np.where(p < 0, np.inf, np.where(p > 0, p, self.path_default))
         except TrajectoryError as e:
             res.error_code, res.error_string = e.code, str(e)
             rospy.logwarn("sim: rejected trajectory goal: %s", e)
@@ -311,6 +517,10 @@ class SimBridge:
             # a stamped goal starts at its stamp (until then the arm goes on along what it was
             # doing), an unstamped one now; a first segment before the first point starts from
             # where the arm is then
+            if self.real and not self.ur.accepts_goals:   # stopped after it was accepted
+                self._goal_handles.pop(gid, None)
+                gh.set_canceled(FollowJointTrajectoryResult(), "")
+                return
             t0 = start if start > 0 else self.sim.t
             if t0 > self.sim.t:
                 q, qd, _ = self.sim.arm.setpoint_at(t0)
@@ -471,6 +681,8 @@ class SimBridge:
     def _srv_fault(self, req):
         try:
             f = make_fault(req.kind, req.start, req.duration, params_from_yaml(req.params_yaml))
+            if f.kind in DRIVER_KINDS and not self.real:
+                raise FaultError(f"{f.kind} needs the driver:=real profile; this simulator runs driver:={self.driver}")
         except FaultError as e:
             rospy.logwarn("sim: inject_fault refused: %s", e)
             return InjectFaultResponse(success=False, message=str(e))
@@ -561,7 +773,12 @@ class SimBridge:
         wall0, sim0 = time.monotonic(), sim.t
         stat_wall, stat_sim, stat_render, stat_frames = time.monotonic(), sim.t, 0.0, 0
         clock = Clock()
-        self._publish_joint_states()
+        next_scaling = next_rq = 0.0
+        fb_period = self.arm_fb_period if self.real else 0.04
+        if self.real:
+            next_scaling, next_rq = self._real_after_step(sim, next_scaling, next_rq)
+        else:
+            self._publish_joint_states()
         while not rospy.is_shutdown():
             while True:
                 try:
@@ -581,15 +798,21 @@ class SimBridge:
                 for t_f, what in sim.faults.log:
                     rospy.loginfo("sim: t=%.3f s %s", t_f, what)
                 sim.faults.log.clear()
-            if sim.t + 1e-9 >= next_js:
-                next_js += self.js_period
-                self._publish_joint_states()
-            if sim.t + 1e-9 >= next_fb:
-                next_fb = sim.t + 0.04
-                self._arm_feedback()
-                self._grip_monitor(feedback=True)
+            if self.real:
+                next_scaling, next_rq = self._real_after_step(sim, next_scaling, next_rq)
+                if sim.t + 1e-9 >= next_fb:
+                    next_fb = sim.t + fb_period
+                    self._arm_feedback()
             else:
-                self._grip_monitor(feedback=False)
+                if sim.t + 1e-9 >= next_js:
+                    next_js += self.js_period
+                    self._publish_joint_states()
+                if sim.t + 1e-9 >= next_fb:
+                    next_fb = sim.t + 0.04
+                    self._arm_feedback()
+                    self._grip_monitor(feedback=True)
+                else:
+                    self._grip_monitor(feedback=False)
             for t_img, img in sim.camera_frames():
                 stat_render += sim.renderer.last_render_s
                 stat_frames += 1
