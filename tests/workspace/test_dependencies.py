@@ -26,8 +26,8 @@ from conftest import SRC
 
 #: what a real cell runs
 CELL = ["ur5e_description", "robotiq_2f85_description", "wrist_camera_description", "base_station_description",
-        "conveyor_belt_description", "ur5e_station_description", "ur5e_station_msgs", "control_msgs", "ur5e_motion",
-        "ur5e_calibration", "ur5e_controller"]
+        "conveyor_belt_description", "ur5e_station_description", "ur5e_station_msgs", "control_msgs", "ur_dashboard_msgs",
+        "ur5e_motion", "ur5e_calibration", "ur5e_controller"]
 #: the simulation side and the tooling side: they may use the cell side, never the reverse
 SIM = ["ur5e_pybullet", "model_spawner"]
 TOOLS = ["ur5e_station_tools"]
