@@ -12,6 +12,7 @@ import unittest
 import numpy as np
 import rospy
 import rostest
+import tf2_ros
 from actionlib_msgs.msg import GoalStatus
 from control_msgs.msg import (
     FollowJointTrajectoryAction,
@@ -201,15 +202,27 @@ class TestDriverContracts(unittest.TestCase):
         for n in FINGERS:
             self.assertNotIn(n, m.name)
             self.assertIn(n, self.gjs.last().name)
+        # rviz still sees the fingers: the second robot_state_publisher's TF from sim/gripper_joint_states
+        buf = tf2_ros.Buffer()
+        tf2_ros.TransformListener(buf)
+        t = buf.lookup_transform("robotiq_coupling", "left_finger", rospy.Time(0), rospy.Duration(30))
+        g = self.gjs.last()
+        self.assertAlmostEqual(t.transform.translation.x, g.position[g.name.index(FINGERS[0])], delta=1e-3,
+                               msg="no finger TF from sim/gripper_joint_states")
 
     def test_05_joint_states_at_500_hz_of_sim_time(self):
         self.js.take()
         wait_sim(2.0)
-        stamps = np.array([m.header.stamp.to_sec() for m in self.js.take()])
-        self.assertGreater(len(stamps), 900, f"only {len(stamps)} joint states in 2 s of sim time")
-        rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
-        self.assertAlmostEqual(rate, 500.0, delta=5.0, msg=f"joint_states at {rate:.1f} Hz of sim time")
-        self.assertTrue(np.all(np.diff(stamps) > 0), "joint state stamps must increase")
+        ns = np.array([m.header.stamp.to_nsec() for m in self.js.take()], dtype=np.int64)
+        # a loaded machine may drop some in transport (the test's queue): the stamps say the rate
+        self.assertGreater(len(ns), 500, f"only {len(ns)} joint states in 2 s of sim time")
+        d = np.diff(ns)
+        self.assertTrue(np.all(d > 0), "joint state stamps must increase")
+        self.assertEqual(int(np.median(d)), 2_000_000, f"median spacing {np.median(d) / 1e6:.3f} ms, not 2 ms")
+        self.assertGreaterEqual(int(d.min()), 2_000_000 - 1000, f"stamps {d.min() / 1e6:.3f} ms apart")
+        self.assertTrue(np.all(np.abs((ns + 1000) % 2_000_000 - 1000) <= 1000), "stamps off the 2 ms grid")
+        rate = (len(ns) - 1) / ((ns[-1] - ns[0]) * 1e-9)
+        self.assertGreater(rate, 0.8 * 500.0, f"joint_states received at {rate:.1f} Hz of sim time")
 
     # ------------------------------------------------------------------ speed scaling
     def test_06_the_speed_slider_at_half_doubles_a_trajectorys_time(self):
