@@ -134,7 +134,8 @@ def cycle_worker(cycles: int) -> dict:
         from model_spawner.bottle import BottleSpec, bottle_urdf
         from ur5e_motion.config import default_paths
 
-        mv = subprocess.Popen(["roslaunch", "ur5e_controller", "movement.launch"], env=dict(os.environ),
+        mv = subprocess.Popen(["roslaunch", "ur5e_controller", "movement.launch", "driver:=legacy",
+                               "closing_time_file:={log_dir}/{run_id}/gripper_closing_time.yaml"], env=dict(os.environ),
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         try:
             rospy.init_node("bench_motion", anonymous=True, disable_signals=True)

@@ -14,6 +14,7 @@
   <exec_depend>ur5e_motion</exec_depend>
   <exec_depend>ur5e_station_msgs</exec_depend>
   <exec_depend>control_msgs</exec_depend>
+  <exec_depend>ur_dashboard_msgs</exec_depend>
   <exec_depend>rospy</exec_depend>
   <exec_depend>actionlib</exec_depend>
   <exec_depend>actionlib_msgs</exec_depend>

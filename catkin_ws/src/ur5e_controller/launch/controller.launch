@@ -5,6 +5,17 @@
   the real drivers; camera-only: nothing here reads the simulator's ground truth.
 -->
 <launch>
+  <arg name="driver" default="real" doc="the drivers' contracts: real (ur_robot_driver, robotiq_2f_gripper_action_server) or legacy (the simulator's legacy profile); see movement.launch"/>
+  <arg name="velocity_scaling" default="0.0" doc="scale the arm's joint velocity and acceleration limits, (0, 1] (0.25: a slow first run on a cell); 0: motion.yaml's"/>
+  <arg name="gripper_closing_time" default="0.0" doc="s, the gripper's full stroke from a first measurement; 0: the saved file, else measured at start when nothing is held"/>
+  <arg name="closing_time_file" default="$(env HOME)/.ros/ur5e_station/gripper_closing_time.yaml" doc="where the movement server keeps the measured closing time ({log_dir}/{run_id}: this launch's log folder)"/>
+  <arg name="kinematics" default="$(find ur5e_description)/config/ur5e/default_kinematics.yaml" doc="the arm's kinematics for IK and FK: the nominal DH yaml, or the cell's ur_calibration output (docs/real_cell.md)"/>
+  <arg name="world_frame" default="world" doc="the fixed frame place poses are given in; empty: the tracking frame (a cell without 'world')"/>
+  <arg name="image_topic" default="ur5e/camera/image_raw" doc="the wrist camera's images (sensor_msgs/Image)"/>
+  <arg name="camera_info_topic" default="ur5e/camera/camera_info" doc="the wrist camera's calibration (sensor_msgs/CameraInfo; plumb_bob, rational_polynomial or equidistant)"/>
+  <arg name="camera_frame" default="" doc="the camera's optical frame in TF; empty: camera_info's frame_id"/>
+  <arg name="camera_stamp_offset" default="0.0" doc="s added to every image's stamp to give its exposure time (a camera driver that stamps on arrival: negative)"/>
+  <arg name="robot_state_ns" default="ur_hardware_interface" doc="namespace of the UR driver's robot_program_running and safety_mode topics"/>
   <arg name="mode" default="manual" doc="manual: pick what the operator chooses (panel, rviz Publish Point, controller/pick_track); auto: random reachable bottles continuously"/>
   <arg name="panel" default="false" doc="start the operator panel (needs a display)"/>
   <arg name="panel_x" default="0" doc="the panel window's x position on the display (px)"/>
@@ -21,12 +32,20 @@
   <arg name="detection_machine" default="" doc="machine (declared with &lt;machine&gt;) to run the detector on; empty: this one"/>
 
   <include file="$(find ur5e_controller)/launch/movement.launch">
+    <arg name="driver" value="$(arg driver)"/>
     <arg name="home_joints" value="$(arg home_joints)"/>
+    <arg name="velocity_scaling" value="$(arg velocity_scaling)"/>
+    <arg name="gripper_closing_time" value="$(arg gripper_closing_time)"/>
+    <arg name="closing_time_file" value="$(arg closing_time_file)"/>
+    <arg name="kinematics" value="$(arg kinematics)"/>
+    <arg name="world_frame" value="$(eval arg('world_frame') or 'base_link')"/>
+    <arg name="robot_state_ns" value="$(arg robot_state_ns)"/>
   </include>
   <include file="$(find ur5e_controller)/launch/detection.launch">
     <arg name="backend" value="$(arg detection_backend)"/>
     <arg name="refiner" value="$(arg detection_refiner)"/>
     <arg name="machine" value="$(arg detection_machine)"/>
+    <arg name="image_topic" value="$(arg image_topic)"/>
   </include>
   <node name="controller" pkg="ur5e_controller" type="ur5e_controller_node" output="screen" respawn="true">
     <param name="tracking_config" value="$(find ur5e_controller)/config/tracking.yaml"/>
@@ -39,6 +58,15 @@
     <param name="home_joints" type="str" value="$(arg home_joints)"/>
     <param name="follow_correction" value="$(arg follow_correction)"/>
     <param name="pick_log" value="$(arg pick_log)"/>
+    <param name="kinematics" value="$(arg kinematics)"/>
+    <param name="world_frame" value="$(arg world_frame)"/>
+    <param name="image_topic" value="$(arg image_topic)"/>
+    <param name="camera_info_topic" value="$(arg camera_info_topic)"/>
+    <param name="camera_frame" value="$(arg camera_frame)"/>
+    <param name="camera_stamp_offset" value="$(arg camera_stamp_offset)"/>
+    <param name="require_robot_state" value="$(eval arg('driver') == 'real')"/>
+    <param name="program_running_topic" value="$(arg robot_state_ns)/robot_program_running"/>
+    <param name="safety_mode_topic" value="$(arg robot_state_ns)/safety_mode"/>
   </node>
   <node if="$(arg panel)" name="panel" pkg="ur5e_controller" type="panel_node" output="screen">
     <param name="x" value="$(arg panel_x)"/>

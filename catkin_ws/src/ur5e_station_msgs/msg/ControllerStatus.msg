@@ -1,8 +1,26 @@
+# The controller's state (latched; on every change). state is one of the constants below
+# (ur5e_controller/cycle.py's State); a string constant takes its whole line, so their meaning is here:
+#   starting: waiting for the gripper's and the robot's first state
+#   idle:     nothing to do, or waiting (message says for what)
+#   picking / placing: a pick / place goal is running
+#   homing:   going back to the observation pose
+#   stopped:  the robot stopped or Stop was pressed: waits for the operator
+string STARTING=starting
+string IDLE=idle
+string PICKING=picking
+string PLACING=placing
+string HOMING=homing
+string STOPPED=stopped
 Header header
 string mode                       # auto | manual
-string state                      # idle, picking, placing, homing (back to the observation pose after a failed pick)
+string state                      # one of the constants above
 uint32 target_id                  # track being picked (0: none)
 int32 progress                    # the movement action's last feedback (0: none)
-string message
+string message                    # why it waits, what it does, why it stopped
 uint32 attempts
 uint32 successes
+string strategy                   # wait | follow
+bool robot_ok                     # the robot can move (program running, no protective stop)
+string robot                      # "running", or why it cannot move or pick timed (speed scaling)
+float64 speed_scaling             # the UR driver's speed_scaling_factor (1: unknown or full speed)
+bool holding                      # the gripper holds something (the movement server's gripper state)

@@ -105,7 +105,7 @@ class TestMovement(unittest.TestCase):
         self.assertEqual(self.bottle(res.id).state, BottleState.GRASPED, "the simulator says the bottle is not held")
         # a pick while holding it would open the fingers over the belt: refused, the bottle stays held
         state, result, fb = self.send(self.pick_goal((0.3, 0.5, 0.90)))
-        self.assertEqual(state, GoalStatus.ABORTED, result.reason)
+        self.assertEqual(state, GoalStatus.REJECTED, result.reason)
         self.assertIn("holds something", result.reason)
         self.wait_sim(0.5)
         self.assertEqual(self.bottle(res.id).state, BottleState.GRASPED, "a refused pick dropped the held bottle")

@@ -9,9 +9,8 @@ import os
 import time
 import unittest
 
-import rospkg
-
 import rosgraph
+import rospkg
 import rospy
 import rostest
 from ur5e_station_msgs.msg import BottleEvent, BottleState, ControllerStatus, PickEvent

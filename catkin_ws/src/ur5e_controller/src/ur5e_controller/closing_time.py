@@ -93,3 +93,17 @@ class ClosingTimeLearner:
             return None
         old, self.closing_time = self.closing_time, T
         return f"{why}: closing time now {T:.3f} s (was {old:.3f})"
+
+
+def full_stroke_time(t: Sequence[float], gap: Sequence[float], open_gap: float, margin: float = 0.008,
+                     min_samples: int = 4) -> Optional[float]:
+    """The time of a full close from open_gap to 0 (s), from one closing stroke's samples (stamps
+    `t`, gaps `gap`, e.g. a gripper driver's 20-50 Hz feedback): open_gap over the speed of a
+    straight-line fit to the samples between `margin` and open_gap - margin (the fingers move
+    at one speed over the stroke: Robotiq's, and the simulator's). None unless the samples show
+    the fingers running through that whole window (a close that began part-closed, or stalled on
+    something, says nothing)."""
+    s = stroke_speed(t, gap, margin, open_gap - margin, min_samples)
+    if s is None:
+        return None
+    return float(open_gap / s[0])

@@ -1,10 +1,12 @@
-"""The controller node (the original's ur5e_controller_node): camera-only picking.
+"""The controller node (the original's ur5e_controller_node): camera-only picking; the ROS adapter
+around controller.py (perception, pick goals) and cycle.py (the pick cycle's state machine).
 
-Per camera frame (the detector's stream object_detect/detections, with the image's stamp):
-the camera's calibrated model (camera_info) and its pose at the stamp (TF, the calibrated optical
-frame) -> the lips on the lip plane in the robot's base frame -> tracks -> the belt's velocity ->
-predictions; published: ~tracks, ~belt_velocity, ~annotated_image (detections, IDs, the target's
-predicted pick point), ~markers (rviz), ~status.
+Per camera frame (the detector's stream object_detect/detections, with the image's stamp, shifted
+by ~camera_stamp_offset): the camera's calibrated model (camera_info, its distortion_model
+honoured or refused) and its pose at the stamp (TF, the calibrated optical frame) -> the lips on
+the lip plane in the robot's base frame -> tracks -> the belt's velocity -> predictions;
+published: ~tracks, ~belt_velocity, ~annotated_image (detections, IDs, the target's predicted
+pick point), ~markers (rviz), ~status.
 
 Choosing: ~pick_track (service, by track ID; the panel uses it), rviz's "Publish Point"
 (clicked_point: the nearest track within 6 cm), or ~auto (std_srvs/SetBool; parameter mode:
@@ -12,15 +14,23 @@ auto|manual): random reachable bottles, one after another. One bottle at a time:
 horizon from the planner's estimate, send the pick (movement action) with a contact-centred
 close_gripper_time (strategy wait, the original's) or the lip's predicted position and velocity at
 the follow plan's grasp time (strategy follow), then the place. Every attempt goes to ~pick_events.
+~stop (std_srvs/Trigger) cancels the running goal and turns auto mode off; ~go_home (Trigger)
+sends the arm to the observation pose. Nothing moves without an operator's intent (cycle.py): a
+bottle held at start waits for auto mode or a pick request, then goes into the bin first.
+
+The robot's state as the UR driver publishes it (robot_program_running, safety_mode,
+speed_scaling_factor): a protective stop or a stopped program turns auto mode off and stops the
+cycle until the operator resumes; timed picks wait while the speed scaling is below 100 %. The
+gripper's state (holding) comes from the movement server's ~gripper_state, never from joints.
 
 Observation pose: motion.yaml's home_joints, or the parameter ~home_joints (6 joint positions,
-yaml; give the movement server the same); at start the arm is sent there if it is elsewhere.
+yaml; give the movement server the same).
 
 Reads no ground truth: it subscribes to the detector, the camera's camera_info, joint_states,
-TF, clicked_point and the movement action only. Input that cannot be right is dropped with a
-throttled warning: detections whose u and v differ in length, more than ~max_detections (200),
-of another image size, stamped 0 or ahead of the clock, or outside the image; joint_states with
-NaN or mismatched lengths; points in unknown frames.
+TF, clicked_point, the robot's state, the gripper's state and the movement action only. Input
+that cannot be right is dropped with a throttled warning: detections whose u and v differ in
+length, more than ~max_detections (200), of another image size, stamped 0 or ahead of the clock,
+or outside the image; joint_states with NaN or mismatched lengths; points in unknown frames.
 """
 from __future__ import annotations
 
@@ -40,11 +50,12 @@ import tf2_ros
 from cv_bridge import CvBridge, CvBridgeError
 from geometry_msgs.msg import Point, PointStamped, Vector3
 from sensor_msgs.msg import CameraInfo, Image, JointState
-from std_msgs.msg import ColorRGBA
-from std_srvs.srv import SetBool, SetBoolResponse, Trigger
+from std_msgs.msg import Bool, ColorRGBA, Float64
+from std_srvs.srv import SetBool, SetBoolResponse, Trigger, TriggerResponse
 from ur5e_station_msgs.msg import (
     BeltVelocity,
     ControllerStatus,
+    GripperState,
     LipDetections,
     MovementAction,
     MovementGoal,
@@ -62,8 +73,11 @@ from ur5e_motion.observation import parse_home_joints
 from ur5e_motion.planner import MotionPlanner
 from ur5e_motion.ros import conversions as cv
 from ur5e_motion.ros.action_client import SimpleActionClient
+from ur5e_motion.ros.params import PrivateParams
 
 from .controller import FollowCorrection, NoGoal, Perception, PickPlanner, at_pose, auto_goal
+from .cycle import PickCycle, Situation, State, Step
+from .movement import RobotState
 from .picklog import PickLog
 from .tracking import CameraModel
 from .tracking import config as tcfg
@@ -71,101 +85,140 @@ from .tracking import config as tcfg
 
 class ControllerNode:
     def __init__(self):
-        g = lambda n, d: rospy.get_param("~" + n, d)  # noqa: E731
-        self.frame = g("tracking_frame", "base")
-        self.world = g("world_frame", "world")
-        self.mode = g("mode", "manual")
-        self.rng = np.random.default_rng(int(g("seed", 0)))
+        p = PrivateParams("controller")
+        self.frame = p("tracking_frame", "base", str)
+        self.world = p("world_frame", "world", str)
+        self.mode = p("mode", "manual", str)
+        if self.mode not in ("auto", "manual"):
+            raise RuntimeError(f"~mode must be auto or manual, got {self.mode!r}")
+        self.rng = np.random.default_rng(p("seed", 0, int))
         paths = default_paths()
-        self.mcfg = MotionConfig.from_yaml(paths["motion"], paths["gripper"])
+        self.mcfg = MotionConfig.from_yaml(p("motion_config", paths["motion"], str), paths["gripper"])
+        kin_file = p("kinematics", paths["kinematics"], str)
         self.tf = tf2_ros.Buffer(rospy.Duration(30))
         self._tfl = tf2_ros.TransformListener(self.tf)
-        T_world_base = cv.transform_matrix(self.tf.lookup_transform(self.world, self.frame, rospy.Time(0),
-                                                                    rospy.Duration(30)))
-        kin = UR5eKinematics.from_yaml(paths["kinematics"], tool=self.mcfg.tool_transform())
+        if self.world:
+            T_world_base = cv.transform_matrix(self.tf.lookup_transform(self.world, self.frame, rospy.Time(0),
+                                                                        rospy.Duration(30)))
+        else:  # a cell without a world frame: poses given in the tracking frame
+            T_world_base = np.eye(4)
+        kin = UR5eKinematics.from_yaml(kin_file, tool=self.mcfg.tool_transform())
         limits = PlanningLimits.from_yaml(paths["planning_limits"], paths["hardware_limits"])
         # another observation pose (the movement server gets the same): frames are used only there
-        home = parse_home_joints(g("home_joints", ""), limits)
+        home = parse_home_joints(p("home_joints", ""), limits)
         if home is not None:
             self.mcfg = dataclasses.replace(self.mcfg, home_joints=home)
         self.planner = MotionPlanner(kin, limits, self.mcfg, T_world_base, checker=None)  # estimates only
-        self.info = rospy.wait_for_message("ur5e/camera/camera_info", CameraInfo, timeout=60)
-        self.camera_frame = self.info.header.frame_id
-        camera = CameraModel.from_camera_info(self.info.width, self.info.height, self.info.K, self.info.D)
-        self.tcfg = tcfg.load(g("tracking_config", "") or None)  # tracking.yaml (it has nulls: no rosparam)
+        info_topic = p("camera_info_topic", "ur5e/camera/camera_info", str)
+        self.info = rospy.wait_for_message(info_topic, CameraInfo, timeout=60)
+        self.camera_frame = p("camera_frame", "", str) or self.info.header.frame_id
+        try:
+            camera = CameraModel.from_camera_info(self.info.width, self.info.height, self.info.K, self.info.D,
+                                                  self.info.distortion_model)
+        except ValueError as e:
+            raise RuntimeError(f"the camera's camera_info ({info_topic}) cannot be used: {e}") from e
+        self.stamp_offset = p("camera_stamp_offset", 0.0, float)  # s added to every frame's stamp (exposure vs stamp)
+        self.tcfg = tcfg.load(p("tracking_config", "", str) or None)  # tracking.yaml (it has nulls: no rosparam)
         self.perception = Perception(camera, self.tcfg, self.frame)
         # the camera's pose at the observation pose (home), where frames are used
-        kin_tool0 = UR5eKinematics.from_yaml(paths["kinematics"])
-        T_tool0_cam = cv.transform_matrix(self.tf.lookup_transform(g("flange_frame", "tool0"), self.camera_frame,
+        kin_tool0 = UR5eKinematics.from_yaml(kin_file)
+        T_tool0_cam = cv.transform_matrix(self.tf.lookup_transform(p("flange_frame", "tool0", str), self.camera_frame,
                                                                    rospy.Time(0), rospy.Duration(30)))
         self.T_home_cam = kin_tool0.fk(self.mcfg.home_joints) @ T_tool0_cam
-        wait_ms = rospy.Duration(60)
-        self.move = SimpleActionClient(g("movement_action", "movement"), MovementAction)
-        if not self.move.wait_for_server(wait_ms):
-            raise RuntimeError("no movement action server")
-        home_srv = g("go_home_service", "movement/go_home")
+        wait = rospy.Duration(60)
+        movement = p("movement_action", "movement", str)
+        self.move = SimpleActionClient(movement, MovementAction)
+        if not self.move.wait_for_server(wait):
+            raise RuntimeError(f"no movement action server at {movement!r}")
+        home_srv = p("go_home_service", "movement/go_home", str)
         rospy.wait_for_service(home_srv, 60)
         self._go_home = rospy.ServiceProxy(home_srv, Trigger)
-        self._closing_param = g("closing_time_param", "/movement/gripper_closing_time")
+        self._closing_param = p("closing_time_param", "/movement/gripper_closing_time", str)
         closing = rospy.get_param(self._closing_param, None)
         if closing is None:
-            raise RuntimeError("the movement server has not published the gripper's measured closing time")
-        self.strategy = g("strategy", "wait")
+            raise RuntimeError("the movement server has not published the gripper's closing time "
+                               f"({self._closing_param})")
+        self.strategy = p("strategy", "wait", str)
         if self.strategy not in ("wait", "follow"):
             raise RuntimeError(f"~strategy must be wait or follow, got {self.strategy!r}")
-        self.picker = PickPlanner(self.planner, float(closing), float(g("stroke", 0.085)), float(g("lip_diameter", 0.020)),
-                                  margin=float(g("horizon_margin", 0.35)), fixed_horizon=float(g("horizon", 0.0)),
+        self.picker = PickPlanner(self.planner, float(closing), p("stroke", 0.085, float), p("lip_diameter", 0.020, float),
+                                  margin=p("horizon_margin", 0.35, float), fixed_horizon=p("horizon", 0.0, float),
                                   strategy=self.strategy, follow_cfg=FollowConfig.from_yaml(paths["motion"]))
         self.place = (self.mcfg.place_frame, self.mcfg.place_xyz)
-        self.finger_joints = list(g("finger_joints", ["left_finger_joint", "right_finger_joint"]))
         # auto mode picks a bottle only once the camera has seen it again since the last pick
-        self.min_fresh_hits = int(g("min_fresh_hits", 3))
+        self.min_fresh_hits = p("min_fresh_hits", 3, int)
         # a follow corrected in flight from the frames taken while the arm moves to the bottle
-        self.follow_correction = bool(g("follow_correction", False))
+        self.follow_correction = p("follow_correction", False, bool)
         self._correction: Optional[FollowCorrection] = None
         self._correction_goal: Optional[MovementGoal] = None
-        self.max_detections = int(g("max_detections", 200))  # lips in one frame; more is not a camera frame
+        self.max_detections = p("max_detections", 200, int)  # lips in one frame; more is not a camera frame
         self.bridge = CvBridge()
         self._lock = threading.RLock()  # re-entrant: helpers such as joints() lock too
         self._images: "OrderedDict[float, Image]" = OrderedDict()
         self._js: Optional[JointState] = None
+        self._gripper: Optional[GripperState] = None
         self._request: Optional[int] = None
         self._busy = False
         self._done = set()
-        self.state, self.target, self.progress, self.message = "idle", 0, 0, ""
+        self.cycle = PickCycle()
+        self.target, self.progress, self.message = 0, 0, ""
         self.attempts = self.successes = 0
         self._target_goal = None
         self._refused = {}               # track id -> why auto mode could not make its goal
         self._busy_spans = []            # [start, end] sim times the arm was picking (end None: now)
-        self._needs_home = False         # a go home failed: the worker tries again
+        # the robot, as the UR driver reports it (movement.RobotState)
+        self.robot = RobotState(required=p("require_robot_state", True, bool))
+        self._robot_lock = threading.Lock()
         # every attempt and every bottle that passed, on disk as it happens (survives a crash)
-        self.log = PickLog(os.path.expanduser(g("pick_log", "~/.ros/ur5e_station/pick_log.csv")))
+        self.log = PickLog(os.path.expanduser(p("pick_log", "~/.ros/ur5e_station/pick_log.csv", str)))
         self._log("start", rospy.get_time(), reason=f"controller started ({self.mode} mode, strategy {self.strategy})")
         self.pub_tracks = rospy.Publisher("~tracks", TrackedBottleArray, queue_size=5)
         self.pub_belt = rospy.Publisher("~belt_velocity", BeltVelocity, queue_size=5)
         self.pub_img = rospy.Publisher("~annotated_image", Image, queue_size=2)
         self.pub_markers = rospy.Publisher("~markers", MarkerArray, queue_size=2)
         self.pub_status = rospy.Publisher("~status", ControllerStatus, queue_size=5, latch=True)
-        self.pub_follow_update = rospy.Publisher(g("follow_update_topic", "movement/follow_update"), MovementGoal,
+        self.pub_follow_update = rospy.Publisher(p("follow_update_topic", "movement/follow_update", str), MovementGoal,
                                                  queue_size=2)
         self.pub_events = rospy.Publisher("~pick_events", PickEvent, queue_size=50)
         rospy.Subscriber("joint_states", JointState, self._on_js, queue_size=2)
-        rospy.Subscriber("ur5e/camera/image_raw", Image, self._on_image, queue_size=2, buff_size=2 ** 24)
-        rospy.Subscriber(g("detections_topic", "object_detect/detections"), LipDetections, self._on_detections,
+        rospy.Subscriber(p("gripper_state_topic", "movement/gripper_state", str), GripperState,
+                         self._on_gripper, queue_size=5)
+        rospy.Subscriber(p("program_running_topic", "ur_hardware_interface/robot_program_running", str), Bool,
+                         lambda m: self._on_robot(program_running=m.data), queue_size=5)
+        rospy.Subscriber(p("speed_scaling_topic", "speed_scaling_factor", str), Float64,
+                         lambda m: self._on_robot(speed_scaling=m.data), queue_size=5)
+        try:
+            from ur_dashboard_msgs.msg import SafetyMode
+            rospy.Subscriber(p("safety_mode_topic", "ur_hardware_interface/safety_mode", str), SafetyMode,
+                             lambda m: self._on_robot(safety_mode=m.mode), queue_size=5)
+        except ImportError:
+            rospy.logwarn("controller: no ur_dashboard_msgs: the robot's safety mode is not watched")
+        rospy.Subscriber(p("image_topic", "ur5e/camera/image_raw", str), Image, self._on_image, queue_size=2,
+                         buff_size=2 ** 24)
+        rospy.Subscriber(p("detections_topic", "object_detect/detections", str), LipDetections, self._on_detections,
                          queue_size=2)
         rospy.Subscriber("clicked_point", PointStamped, self._on_click, queue_size=2)
         rospy.Service("~pick_track", PickTrack, self._srv_pick)
         rospy.Service("~auto", SetBool, self._srv_auto)
+        rospy.Service("~stop", Trigger, self._srv_stop)
+        rospy.Service("~go_home", Trigger, self._srv_go_home)
+        self._home_request = False
         threading.Thread(target=self._worker, daemon=True, name="picker").start()
         self._publish_status()
-        rospy.loginfo("controller: %s mode, strategy %s, tracking in %s, camera frame %s, gripper closing time %.3f s",
-                      self.mode, self.strategy, self.frame, self.camera_frame, closing)
+        rospy.loginfo("controller: %s mode, strategy %s, tracking in %s, camera frame %s (%s), gripper closing time "
+                      "%.3f s", self.mode, self.strategy, self.frame, self.camera_frame, camera.model, closing)
+
+    @property
+    def state(self) -> str:
+        return self.cycle.state.value
 
     # ================================================================ inputs
     def _on_js(self, m):
         if len(m.name) != len(m.position) or not all(map(math.isfinite, m.position)):
             rospy.logwarn_throttle(5, "controller: ignored joint_states with %d names and %d positions (not finite or "
                                    "not one each)", len(m.name), len(m.position))
+            return
+        if not set(JOINT_NAMES) <= set(m.name):
             return
         with self._lock:
             self._js = m
@@ -175,18 +228,50 @@ class ControllerNode:
             m = self._js
         return cv.joint_positions(m, JOINT_NAMES) if m is not None else self.mcfg.home_joints
 
-    def finger_gap(self) -> Optional[float]:
-        """The gripper's gap (m) from joint_states, None if it is not there."""
+    def at_home(self, tol: float = 0.01) -> bool:
         with self._lock:
             m = self._js
-        return cv.finger_gap(m, self.finger_joints)
+        if m is None:
+            return False
+        return float(np.max(np.abs(cv.joint_positions(m, JOINT_NAMES) - np.asarray(self.mcfg.home_joints)))) <= tol
 
-    def holding(self) -> bool:
-        """Does the gripper hold something (fingers at rest on a bottle's lip: between closed and
-        the widest lip, grasp.hold_min_gap .. grasp.hold_max_gap)?"""
+    def _on_gripper(self, m: GripperState):
         with self._lock:
-            m = self._js
-        return cv.holds_something(m, self.finger_joints, self.mcfg.hold_min_gap, self.mcfg.hold_max_gap)
+            self._gripper = m
+
+    def holding(self) -> Optional[bool]:
+        """Does the gripper hold something (the movement server's gripper state, from the gripper
+        driver's results)? None: not known (no state yet, or the server could not tell)."""
+        with self._lock:
+            g = self._gripper
+        if g is None or not g.known:
+            return None
+        return bool(g.holding)
+
+    def finger_gap(self) -> Optional[float]:
+        with self._lock:
+            g = self._gripper
+        return float(g.gap) if g is not None and math.isfinite(g.gap) else None
+
+    def _on_robot(self, **kw):
+        with self._robot_lock:
+            why = self.robot.update(rospy.get_time(), **kw)
+        if why:
+            self._robot_stopped(why)
+
+    def _robot_stopped(self, why: str):
+        """The robot stopped (protective stop, program): auto off, the cycle stopped, the running
+        goal ends by itself (the movement server aborts it)."""
+        rospy.logwarn("controller: %s: auto mode off; nothing moves until the operator resumes", why)
+        self.mode = "manual"
+        self.cycle.stop(f"robot: {why}", rospy.get_time())
+        self.message = self.cycle.stop_reason
+        self._event("note", None, False, "robot", why)
+        self._publish_status()
+
+    def robot_status(self):
+        with self._robot_lock:
+            return self.robot.why_stopped(), self.robot.why_not_timed(), self.robot.scaling, self.robot.program_running
 
     def _on_image(self, m):
         with self._lock:
@@ -196,14 +281,19 @@ class ControllerNode:
 
     def _on_detections(self, d: LipDetections):
         t0 = time.perf_counter()
-        stamp = d.header.stamp.to_sec()
+        stamp = d.header.stamp.to_sec() + self.stamp_offset  # when the frame was exposed (~camera_stamp_offset)
         why = self._bad_detections(d, stamp)
         if why:
             rospy.logwarn_throttle(5, "controller: ignored a detections message: %s", why)
             return
+        frame = d.header.frame_id or self.camera_frame
+        if frame != self.camera_frame:
+            rospy.logwarn_throttle(5, "controller: ignored detections in frame %r: the camera's frame is %r (its "
+                                   "camera_info; ~camera_frame)", frame[:80], self.camera_frame)
+            return
         try:
-            T = cv.transform_matrix(self.tf.lookup_transform(self.frame, d.header.frame_id or self.camera_frame,
-                                                             d.header.stamp, rospy.Duration(0.2)))
+            T = cv.transform_matrix(self.tf.lookup_transform(self.frame, frame, rospy.Time.from_sec(stamp),
+                                                             rospy.Duration(0.2)))
         except (tf2_ros.TransformException, ValueError) as e:  # ValueError: a NUL in the frame id
             rospy.logwarn_throttle(5, "controller: no camera pose at a frame's stamp (%s)", e)
             return
@@ -309,6 +399,10 @@ class ControllerNode:
                 return False, f"busy with bottle {self.target}"
             if self.perception.track(track_id) is None:
                 return False, f"no confirmed track {track_id}"
+        why = self.cycle.resume(rospy.get_time(), self.robot_status()[0])
+        if why:
+            return False, f"cannot pick: {why}"
+        with self._lock:
             self._request = track_id
         return True, f"picking bottle {track_id}"
 
@@ -317,9 +411,39 @@ class ControllerNode:
         return PickTrackResponse(success=ok, message=msg)
 
     def _srv_auto(self, req):
+        if req.data:
+            why = self.cycle.resume(rospy.get_time(), self.robot_status()[0])
+            if why:
+                self.message = f"auto mode not turned on: {why}"
+                self._publish_status()
+                return SetBoolResponse(success=False, message=self.message)
         self.mode = "auto" if req.data else "manual"
         self._publish_status()
         return SetBoolResponse(success=True, message=f"mode {self.mode}")
+
+    def _srv_stop(self, _req):
+        """The operator's Stop: auto mode off, the running goal cancelled (the arm stops smoothly)."""
+        self.mode = "manual"
+        self.cycle.stop("Stop pressed by the operator", rospy.get_time())
+        with self._lock:
+            self._request = None
+            busy = self._busy
+        if busy:
+            self.move.cancel_all_goals()
+        self.message = self.cycle.stop_reason
+        self._event("note", None, False, "operator", "Stop pressed by the operator")
+        self._publish_status()
+        return TriggerResponse(success=True, message="stopped" + (": the running goal is cancelled" if busy else ""))
+
+    def _srv_go_home(self, _req):
+        why = self.cycle.resume(rospy.get_time(), self.robot_status()[0])
+        if why:
+            return TriggerResponse(success=False, message=why)
+        with self._lock:
+            if self._busy:
+                return TriggerResponse(success=False, message=f"busy with bottle {self.target}")
+            self._home_request = True
+        return TriggerResponse(success=True, message="going to the observation pose")
 
     # ================================================================ picking
     def _refresh_closing_time(self):
@@ -332,118 +456,116 @@ class ControllerNode:
             with self._lock:
                 self.picker.closing_time = T
 
-    def _place_if_holding(self):
-        """At start: a bottle still in the gripper (the controller restarted during a pick or a
-        place) goes into the bin before anything else."""
-        w0 = time.time()
-        while self._js is None and time.time() - w0 < 10.0 and not rospy.is_shutdown():
-            time.sleep(0.05)
-        if not self.holding():
-            return
-        rospy.logwarn("controller: the gripper holds something at start (gap %.1f mm): placing it in the bin first",
-                      1000 * (self.finger_gap() or 0.0))
-        self.state, self.message = "placing", "placing a bottle held at start"
-        self._publish_status()
-        res = self._place()
-        ok = res is not None and res.success
-        self._log("note", rospy.get_time(), success=ok, cause="" if ok else "place",
-                  reason="placed a bottle held at start" if ok else f"could not place the bottle held at start: "
-                                                                  f"{res.reason if res else 'no result'}")
-        self.state, self.message = "idle", "placed the bottle held at start" if ok else "place at start failed"
-        self._publish_status()
+    def situation(self) -> Situation:
+        stopped, timed, _, running = self.robot_status()
+        with self._lock:
+            g = self._gripper
+            request = self._request
+        robot_known = running is not None or not self.robot.required
+        return Situation(holding=self.holding(), at_home=self.at_home(), robot_stopped=stopped if robot_known else None,
+                         robot_known=robot_known, timed_blocked=timed, auto=self.mode == "auto" or self._home_request,
+                         request=request, gripper_known=g is not None)
 
     def _worker(self):
-        r_wait = 0.02
-        try:
-            self._place_if_holding()
-        except Exception as e:
-            rospy.logerr("controller: placing the bottle held at start failed: %s", e)
-        try:  # the camera's frames are used at the observation pose only: start there
-            self._ensure_home()
-        except Exception as e:
-            self._needs_home = True
-            rospy.logerr("controller: cannot get the arm to the observation pose at start: %s", e)
-        if self.state == "homing" and not self._needs_home:
-            self.state, self.message = "idle", "at the observation pose"
-            self._publish_status()
-        next_param = next_home = 0.0
+        next_param, last = 0.0, None
         while not rospy.is_shutdown():
-            time.sleep(r_wait)
+            time.sleep(0.02)
             if time.time() >= next_param:  # the movement server learns the closing time from each close
                 next_param = time.time() + 1.0
                 self._refresh_closing_time()
-            if self._needs_home and time.time() >= next_home:
-                # a go home failed after a pick: away from home the camera's frames are not used,
-                # so nothing would be picked again; keep trying (every 2 s)
-                next_home = time.time() + 2.0
-                try:
-                    self._ensure_home()
-                except Exception as e:
-                    self._needs_home = True
-                    rospy.logerr("controller: cannot get the arm home: %s", e)
-                if self._needs_home:
-                    continue
-                self.state, self.message = "idle", "back home"
+            try:
+                self._turn()
+            except Exception as e:  # noqa: BLE001  (one turn's failure must not end the worker)
+                rospy.logerr("controller: %s: %s", type(e).__name__, e)
+                self.cycle.stop(f"internal error: {e}", rospy.get_time())
+                self.mode = "manual"
+                time.sleep(1.0)
+            if (self.state, self.message) != last:
+                last = (self.state, self.message)
                 self._publish_status()
+
+    def _turn(self):
+        """One turn of the pick cycle: decide (cycle.py), then carry the step out."""
+        s = self.situation()
+        d = self.cycle.decide(s, rospy.get_time())
+        if d.step == Step.WAIT:
+            if self.cycle.state == State.STOPPED and self.mode == "auto":
+                self.mode = "manual"
+            if self.message != d.reason:
+                self.message = d.reason
+                if d.reason:
+                    rospy.loginfo_throttle(5, "controller: %s", d.reason)
+            time.sleep(0.1)
+            return
+        if d.step == Step.PLACE_HELD:
+            rospy.logwarn("controller: %s (gap %s)", d.reason,
+                          f"{1000 * self.finger_gap():.1f} mm" if self.finger_gap() is not None else "unknown")
+            self.message = d.reason
+            self._publish_status()
+            res = self._place()
+            ok = res is not None and res.success
+            cause = "" if ok else (res.cause if res is not None and res.cause else "place")
+            when = "at start (a restart during a pick)" if "restart" in d.reason else "after a failed pick"
+            self._event("note", None, ok, cause, f"placed a bottle held {when}" if ok else
+                        f"could not place the bottle held {when}: {res.reason if res else 'no result'}")
+            self.cycle.done(Step.PLACE_HELD, ok, cause, res.reason if res is not None else "no result", rospy.get_time())
+            return
+        if d.step == Step.GO_HOME:
+            self.message = d.reason
+            self._publish_status()
+            try:
+                r = self._go_home()
+                ok, why = r.success, r.message
+            except rospy.ServiceException as e:
+                ok, why = False, f"the movement server's go_home failed: {e}"
             with self._lock:
-                tid, self._request = self._request, None
-            chosen = None
-            if tid is None and self.mode == "auto":
-                now, q = rospy.get_time(), self.joints()
-                reasons, passed = [], {}
-                with self._lock:
-                    chosen = auto_goal(self.perception, self.picker, now, q, self.rng, self._done, reasons=reasons,
-                                       refused=self._refused, min_fresh_hits=self.min_fresh_hits, passed=passed)
-                tid = chosen[0].id if chosen is not None else None
-                passed.pop("attempted", None)
-                if chosen is None and not reasons and passed:
+                self._home_request = False
+            if not ok:
+                rospy.logwarn("controller: go home failed: %s", why)
+            self.cycle.done(Step.GO_HOME, ok, "robot" if not ok else "", why, rospy.get_time())
+            self.message = "at the observation pose" if ok else self.cycle.stop_reason
+            return
+        # a pick: the operator's request, or auto mode's choice
+        with self._lock:
+            self._home_request = False
+            tid, self._request = self._request, None
+        chosen = None
+        now = rospy.get_time()
+        if tid is None:
+            q = self.joints()
+            reasons, passed = [], {}
+            with self._lock:
+                chosen = auto_goal(self.perception, self.picker, now, q, self.rng, self._done, reasons=reasons,
+                                   refused=self._refused, min_fresh_hits=self.min_fresh_hits, passed=passed)
+            tid = chosen[0].id if chosen is not None else None
+            passed.pop("attempted", None)
+            if chosen is None:
+                self.cycle.done(Step.PICK, True, "", "nothing to pick", rospy.get_time())
+                if not reasons and passed:
                     rospy.loginfo_throttle(10, "controller: no bottle to choose; tracks passed over: %s" % ", ".join(
                         f"{n} {why}" for why, n in sorted(passed.items())))
-                if chosen is None and reasons:  # bottles in view, none pickable: say why
+                if reasons:  # bottles in view, none pickable: say why
                     rospy.logwarn_throttle(10, "controller: no tracked bottle can be picked now: %s", reasons[-1])
-                    if self.message != reasons[-1]:
-                        self.message = reasons[-1]
-                        self._publish_status()
+                    self.message = reasons[-1]
                     # each refusal planned a pick (ms) under the perception lock: do not spin on them
                     time.sleep(0.2)
-            if tid is None:
-                continue
+                return
+        with self._lock:
+            self._busy = True
+            self._busy_spans = [sp for sp in self._busy_spans if sp[1] is None or sp[1] > rospy.get_time() - 120]
+            self._busy_spans.append([rospy.get_time(), None])
+        ok, cause, why = False, "internal", ""
+        try:
+            ok, cause, why = self._pick_and_place(tid, chosen[1] if chosen is not None else None,
+                                                  now if chosen is not None else None)
+        finally:
             with self._lock:
-                self._busy = True
-                self._busy_spans = [sp for sp in self._busy_spans if sp[1] is None or sp[1] > rospy.get_time() - 120]
-                self._busy_spans.append([rospy.get_time(), None])
-            try:
-                self._pick_and_place(tid, chosen[1] if chosen is not None else None,
-                                     now if chosen is not None else None)
-            except Exception as e:  # keep going whatever happens to one pick
-                rospy.logerr("controller: pick of bottle %d failed: %s", tid, e)
-            try:
-                self._ensure_home()
-            except Exception as e:
-                self._needs_home = True
-                rospy.logerr("controller: cannot get the arm home: %s (trying again in 2 s)", e)
-            finally:
-                with self._lock:
-                    self._busy = False
-                    self._target_goal = None
-                    self._busy_spans[-1][1] = rospy.get_time()
-                self.state, self.target, self.progress = "idle", 0, 0
-                self._publish_status()
-                next_param = 0.0  # the pick's close and release may have changed it: read it now
-
-    def _ensure_home(self, tol: float = 0.01):
-        """After a pick that ended away from home (an aborted motion), send the arm home: the
-        camera sees the belt from there, and the next pick plans from there."""
-        q = np.asarray(self.joints(), float)
-        if np.max(np.abs(q - np.asarray(self.mcfg.home_joints))) <= tol:
-            self._needs_home = False
-            return
-        self.state, self.message = "homing", "returning home"
-        self._publish_status()
-        res = self._go_home()
-        self._needs_home = not res.success
-        if not res.success:
-            rospy.logwarn("controller: go home failed: %s (trying again in 2 s)", res.message)
+                self._busy = False
+                self._target_goal = None
+                self._busy_spans[-1][1] = rospy.get_time()
+            self.target, self.progress = 0, 0
+            self.cycle.done(Step.PICK, ok or cause not in ("robot",), cause, why, rospy.get_time())
+            self._publish_status()
 
     def _event(self, kind, goal, success=False, cause="", reason="", **extra):
         e = PickEvent(attempt=self.attempts, track_id=self.target, event=kind, success=success, cause=cause, reason=reason)
@@ -461,23 +583,35 @@ class ControllerNode:
                        close_gripper_time=float(goal.close_gripper_time))
         self._log(kind, e.header.stamp.to_sec(), **row)
 
+    @staticmethod
+    def _cause(res) -> str:
+        """What stopped a movement goal: the server's cause (movement.py), else read from its reason."""
+        if res is None:
+            return "grasp"
+        if res.cause:
+            return {"invalid": "reach"}.get(res.cause, res.cause)
+        reason = res.reason
+        return "timing" if ("max_duration" in reason or "too soon" in reason or "after the gripper" in reason) else \
+            "reach" if ("reach" in reason or "collides" in reason) else "grasp"
+
     def _pick_and_place(self, tid: int, goal=None, now: Optional[float] = None):
-        """Pick track `tid` (with `goal` made at sim time `now` already, in auto mode) and place it."""
-        self.state, self.target, self.progress, self.message = "picking", tid, 0, ""
+        """Pick track `tid` (with `goal` made at sim time `now` already, in auto mode) and place it.
+        Returns (ok, cause, reason)."""
+        self.target, self.progress, self.message = tid, 0, ""
         with self._lock:
             self._done.add(tid)
             if goal is None:
                 now, q = rospy.get_time(), self.joints()
                 track = self.perception.track(tid)
                 if track is None:
-                    return
+                    return False, "prediction", f"track {tid} is gone"
                 try:
                     goal = self.picker.goal(self.perception, track, now, q)
                 except NoGoal as e:
                     self.attempts += 1
                     self._event("result", None, False, e.cause, str(e))
                     self.message = str(e)
-                    return
+                    return False, e.cause, str(e)
         self.attempts += 1
         self._target_goal = goal
         mg = MovementGoal(frame_id=self.frame, x=goal.lip[0], y=goal.lip[1], z=goal.lip[2], pick=True,
@@ -500,40 +634,43 @@ class ControllerNode:
             self._correction = None
         if res is None or not res.success:
             reason = res.reason if res is not None else "no result"
-            cause = "timing" if ("max_duration" in reason or "too soon" in reason or "after the gripper" in reason) else \
-                "reach" if ("reach" in reason or "collides" in reason) else "grasp"
+            cause = self._cause(res)
             if self.holding():  # whatever the pick says, a held bottle goes into the bin, never back on the belt
                 rospy.logwarn("controller: the pick of bottle %d failed (%s) but the gripper holds something: "
                               "placing it", tid, reason)
-                self._place()
+                if self.robot_status()[0] is None:
+                    self._place()
             self._event("result", goal, False, cause, reason)
             self.message = reason
-            return
-        self.state = "placing"
+            return False, cause, reason
+        self.cycle.placing(rospy.get_time())
         self._publish_status()
         res = self._place()
         ok = res is not None and res.success
         if ok:
             self.successes += 1
-        self._event("result", goal, ok, "" if ok else "place", "" if ok else (res.reason if res else "no result"))
+        cause = "" if ok else (res.cause if res is not None and res.cause == "robot" else "place")
+        self._event("result", goal, ok, cause, "" if ok else (res.reason if res else "no result"))
         self.message = "placed" if ok else "place failed"
+        return ok, cause, "" if ok else (res.reason if res else "no result")
 
     def _place(self):
         frame, xyz = self.place
         return self._send(MovementGoal(frame_id=frame, x=xyz[0], y=xyz[1], z=xyz[2], pick=False, max_duration=10.0))
 
-    def _send(self, goal):
+    def _send(self, goal, timeout: float = 120.0):
+        """Send a movement goal and wait for its result (a sim-time deadline and a wall one)."""
         def fb(f):
             self.progress = f.progress
             self._publish_status()
 
         self.move.send_goal(goal, feedback_cb=fb)
-        w0 = time.time()
+        w0, t0 = time.time(), rospy.get_time()
         while not rospy.is_shutdown():
             # done with its result received (get_state() turns terminal before the result arrives)
             if self.move.simple_state == actionlib.SimpleGoalState.DONE:
                 break
-            if time.time() - w0 > 120:
+            if time.time() - w0 > 10 * timeout or rospy.get_time() - t0 > timeout:
                 self.move.cancel_goal()
                 return None
             time.sleep(0.01)
@@ -541,8 +678,11 @@ class ControllerNode:
 
     # ================================================================ outputs
     def _publish_status(self):
+        stopped, timed, scaling, running = self.robot_status()
         s = ControllerStatus(mode=self.mode, state=self.state, target_id=self.target, progress=int(self.progress),
-                             message=self.message, attempts=self.attempts, successes=self.successes)
+                             message=self.message, attempts=self.attempts, successes=self.successes,
+                             strategy=self.strategy, robot_ok=stopped is None, robot=stopped or timed or "running",
+                             speed_scaling=scaling, holding=bool(self.holding()))
         s.header.stamp = rospy.Time.now()
         self.pub_status.publish(s)
 

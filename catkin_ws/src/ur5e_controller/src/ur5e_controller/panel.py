@@ -72,15 +72,18 @@ if QtWidgets is not None:
                 self.clicked.emit((ev.x() + 0.5) / self._scale - 0.5, (ev.y() + 0.5) / self._scale - 0.5)
 
     class PanelWindow(QtWidgets.QWidget):
-        """Args: model; on_pick(track_id); on_auto(bool); on_home()."""
+        """Args: model; on_pick(track_id); on_auto(bool); on_home(); on_stop() (each returns
+        (ok, message))."""
 
         image_ready = QtCore.pyqtSignal(object)
         status_ready = QtCore.pyqtSignal(object)
 
         def __init__(self, model: PanelModel, on_pick: Callable[[int], Tuple[bool, str]],
-                     on_auto: Callable[[bool], Tuple[bool, str]] = None, on_home: Callable[[], Tuple[bool, str]] = None):
+                     on_auto: Callable[[bool], Tuple[bool, str]] = None, on_home: Callable[[], Tuple[bool, str]] = None,
+                     on_stop: Callable[[], Tuple[bool, str]] = None):
             super().__init__()
             self.model, self.on_pick, self.on_auto, self.on_home = model, on_pick, on_auto, on_home
+            self.on_stop = on_stop
             self.setWindowTitle("Station panel")
             self.image = ImageLabel()
             self.image.clicked.connect(self._clicked)
@@ -97,9 +100,19 @@ if QtWidgets is not None:
             self.auto.toggled.connect(self._auto)
             home = QtWidgets.QPushButton("home")
             home.clicked.connect(lambda: self._say(*(self.on_home() if self.on_home else (False, "no home service"))))
+            self.stop = QtWidgets.QPushButton("STOP")
+            self.stop.setObjectName("stop")
+            self.stop.setStyleSheet("QPushButton { background: #c62828; color: white; font-weight: bold; }")
+            self.stop.setToolTip("cancel the running motion and turn auto mode off (not an emergency stop: "
+                                 "use the robot's own for that)")
+            self.stop.clicked.connect(lambda: self._say(*(self.on_stop() if self.on_stop else (False, "no stop service"))))
+            self.robot = QtWidgets.QLabel("robot: ?")
+            self.robot.setObjectName("robot")
             row = QtWidgets.QHBoxLayout()
+            row.addWidget(self.stop)
             row.addWidget(self.auto)
             row.addWidget(home)
+            row.addWidget(self.robot)
             row.addStretch(1)
             lay = QtWidgets.QVBoxLayout(self)
             lay.setContentsMargins(0, 0, 0, 0)
@@ -129,9 +142,17 @@ if QtWidgets is not None:
                 self._say(*self.on_auto(on))
 
         def _status(self, st):
-            """st: dict with mode, state, target_id, progress, message, attempts, successes."""
+            """st: dict with mode, state, target_id, progress, message, attempts, successes, and
+            (optional) strategy, robot_ok, robot, speed_scaling, holding."""
             self.state.setText(f"{st['mode']} | {st['state']}" + (f" | bottle {st['target_id']}" if st["target_id"] else "")
-                               + f" | picked {st['successes']} of {st['attempts']}")
+                               + f" | picked {st['successes']} of {st['attempts']}"
+                               + (f" | strategy {st['strategy']}" if st.get("strategy") else "")
+                               + (" | holding a bottle" if st.get("holding") else ""))
+            if "robot" in st:
+                scaling = st.get("speed_scaling", 1.0)
+                self.robot.setText(f"robot: {st['robot']} | speed {100 * scaling:.0f} %")
+                ok = st.get("robot_ok", True) and scaling >= 0.999
+                self.robot.setStyleSheet("" if ok else "QLabel { color: #c62828; font-weight: bold; }")
             self.progress.setValue(int(st["progress"]))
             self.progress.setFormat(f"%v/5 {PROGRESS_TEXT.get(int(st['progress']), '')}")
             if st.get("message"):

@@ -117,10 +117,37 @@ def undistort_normalized(pixels, K, D=None) -> np.ndarray:
     return _undistort(_as_pixels(pixels), _check_K(K), _check_D(D))
 
 
-def _undistort(px: np.ndarray, K: np.ndarray, D: np.ndarray) -> np.ndarray:
+#: camera_info distortion models the reconstruction supports (sensor_msgs/distortion_models.h)
+DISTORTION_MODELS = ("plumb_bob", "rational_polynomial", "equidistant")
+
+
+def check_distortion_model(model: str, D) -> str:
+    """The model a CameraInfo names, checked against its D; ValueError (saying what is supported)
+    for one the reconstruction cannot undistort. An empty name with no distortion is plumb_bob."""
+    d = np.asarray(D, float).reshape(-1)
+    model = (model or "").strip()
+    if not model:
+        if d.size and np.any(d):
+            raise ValueError("camera_info has distortion coefficients but no distortion_model: name it "
+                             f"({', '.join(DISTORTION_MODELS)})")
+        return "plumb_bob"
+    if model not in DISTORTION_MODELS:
+        raise ValueError(f"camera_info's distortion_model {model!r} is not supported: {', '.join(DISTORTION_MODELS)} "
+                         "(recalibrate with one of them)")
+    need = {"plumb_bob": (0, 4, 5), "rational_polynomial": (8, 12, 14), "equidistant": (4,)}[model]
+    if d.size not in need:
+        raise ValueError(f"distortion_model {model} needs {' or '.join(map(str, need))} coefficients in D, got {d.size}")
+    return model
+
+
+def _undistort(px: np.ndarray, K: np.ndarray, D: np.ndarray, model: str = "plumb_bob") -> np.ndarray:
     out = np.full(px.shape, np.nan)
     ok = np.all(np.isfinite(px), axis=1)
     if not np.any(ok):
+        return out
+    if model == "equidistant":
+        und = cv2.fisheye.undistortPoints(px[ok].reshape(-1, 1, 2), K, D.reshape(4, 1))
+        out[ok] = und.reshape(-1, 2)
         return out
     if D.size == 0 or not np.any(D):
         out[ok, 0] = (px[ok, 0] - K[0, 2] - K[0, 1] * (px[ok, 1] - K[1, 2]) / K[1, 1]) / K[0, 0]
@@ -219,15 +246,20 @@ class CameraModel:
     height: int
     K: np.ndarray
     D: np.ndarray = field(default_factory=lambda: np.zeros(5))
+    model: str = ""            # plumb_bob, rational_polynomial, equidistant (fisheye: D = k1..k4); "": by D's length
 
     def __post_init__(self):
         self.width, self.height = int(self.width), int(self.height)
         self.K = _check_K(self.K)
         self.D = _check_D(self.D)
+        if not self.model:
+            self.model = "rational_polynomial" if self.D.size >= 8 else "plumb_bob"
+        self.model = check_distortion_model(self.model, self.D)
         if self.width <= 0 or self.height <= 0:
             raise ValueError(f"image size must be positive, got {self.width}x{self.height}")
         self._distorted = bool(self.D.size and np.any(self.D))
-        self._rmax = min(1.5 * self._corner_radius(), fold_radius(self.D)) if self._distorted else np.inf
+        fold = fold_radius(self.D) if self.model != "equidistant" else math.inf
+        self._rmax = min(1.5 * self._corner_radius(), fold) if self._distorted else np.inf
 
     @classmethod
     def from_calibration_dict(cls, data: dict) -> "CameraModel":
@@ -240,14 +272,16 @@ class CameraModel:
             raise ValueError(f"not a camera calibration dict ({e})") from e
 
     @classmethod
-    def from_camera_info(cls, width, height, K, D) -> "CameraModel":
-        """From sensor_msgs/CameraInfo fields (K row-major 9, D list)."""
-        return cls(int(width), int(height), np.asarray(K, float).reshape(3, 3), np.asarray(D, float))
+    def from_camera_info(cls, width, height, K, D, distortion_model: str = "plumb_bob") -> "CameraModel":
+        """From sensor_msgs/CameraInfo fields (K row-major 9, D list, distortion_model); a model the
+        reconstruction cannot undistort is a ValueError that says which are supported."""
+        return cls(int(width), int(height), np.asarray(K, float).reshape(3, 3), np.asarray(D, float),
+                   check_distortion_model(distortion_model, D))
 
     def reconstruct(self, pixels, T_frame_cam, height: float, normal=(0.0, 0.0, 1.0), max_range: float = 20.0) -> Reconstruction:
         """See :func:`reconstruct` (K and D are this camera's)."""
         T = _check_pose(T_frame_cam)
-        rays_cam = _rays(_undistort(_as_pixels(pixels), self.K, self.D))
+        rays_cam = _rays(_undistort(_as_pixels(pixels), self.K, self.D, self.model))
         return intersect_plane(T[:3, 3], rays_cam @ T[:3, :3].T, height, normal, max_range)
 
     def project(self, points, T_frame_cam) -> tuple:
@@ -258,7 +292,11 @@ class CameraModel:
         front = Pc[:, 2] > 1e-6
         uv = np.full((len(P), 2), np.nan)
         if np.any(front):
-            if self.D.size == 0 or not np.any(self.D):
+            if self.model == "equidistant":
+                out, _ = cv2.fisheye.projectPoints(Pc[front].reshape(-1, 1, 3), np.zeros(3), np.zeros(3), self.K,
+                                                   self.D.reshape(4, 1))
+                uv[front] = out.reshape(-1, 2)
+            elif self.D.size == 0 or not np.any(self.D):
                 z = Pc[front, 2]
                 x, y = Pc[front, 0] / z, Pc[front, 1] / z
                 uv[front, 0] = self.K[0, 0] * x + self.K[0, 1] * y + self.K[0, 2]
@@ -295,7 +333,7 @@ class CameraModel:
 
     def _corner_radius(self) -> float:
         corners = np.array([[0, 0], [self.width - 1, 0], [0, self.height - 1], [self.width - 1, self.height - 1]], float)
-        xy = undistort_normalized(corners, self.K, self.D)
+        xy = _undistort(corners, self.K, self.D, self.model)
         return float(np.nanmax(np.hypot(xy[:, 0], xy[:, 1])))
 
     def view_checker(self, T_frame_cam, margin: float = 0.0):
