@@ -19,6 +19,8 @@
   <xacro:arg name="layout_file" default="$(find ur5e_station_description)/config/layout.yaml"/>
   <xacro:arg name="gripper_config" default="$(find robotiq_2f85_description)/config/robotiq_2f85.yaml"/>
   <xacro:arg name="calibration_boards" default="true"/>
+  <!-- the arm's kinematics: the nominal DH yaml, or the cell's ur_calibration output -->
+  <xacro:arg name="kinematics_file" default="$(find ur5e_description)/config/ur5e/default_kinematics.yaml"/>
 
   <xacro:include filename="$(find ur5e_description)/urdf/inc/ur5e_macro.xacro"/>
   <xacro:include filename="$(find robotiq_2f85_description)/urdf/robotiq_2f85_macro.xacro"/>
@@ -56,7 +58,7 @@
     <origin xyz="${bs['x']} ${bs['y']} 0" rpy="0 0 0"/>
   </xacro:base_station>
 
-  <xacro:ur5e_robot prefix="${prefix}" parent="${prefix}base_station_mount">
+  <xacro:ur5e_robot prefix="${prefix}" parent="${prefix}base_station_mount" kinematics_file="$(arg kinematics_file)">
     <origin xyz="0 0 0" rpy="0 0 0"/>
   </xacro:ur5e_robot>
 

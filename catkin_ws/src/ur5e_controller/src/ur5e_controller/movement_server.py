@@ -536,6 +536,14 @@ class MovementServer:
         if why:
             raise Aborted(f"robot: {why}", "robot")
 
+    def _check_timed(self):
+        """A timed pick before its close: the speed scaling dropped (the pendant's slider), so the
+        arm arrives late and the timed close would miss: abort (cause robot) before closing."""
+        with self._robot_lock:
+            why = self.robot.why_not_timed()
+        if why:
+            raise Aborted(f"robot: {why} (it dropped during the approach: aborted before the close)", "robot")
+
     def _feedback(self, gh, progress):
         gh.publish_feedback(MovementFeedback(progress=progress))
 
@@ -643,6 +651,8 @@ class MovementServer:
             self._follow_update = None  # one for an earlier pick
 
         def tick():
+            if not run.sent:
+                self._check_timed()
             with self._update_lock:
                 upd, self._follow_update = self._follow_update, None
             if upd is not None and not run.sent:
@@ -772,6 +782,8 @@ class MovementServer:
             sent = {"close": False}
 
             def tick():
+                if not sent["close"] and g.timed:
+                    self._check_timed()
                 if not sent["close"] and rospy.get_time() >= t_close:
                     self._finish_open()
                     self._close_for_pick()

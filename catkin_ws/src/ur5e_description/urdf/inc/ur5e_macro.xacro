@@ -4,6 +4,9 @@
 
   Kinematics, limits and masses come from config/ur5e/*.yaml (sources cited there); the same
   files are read by ur5e_motion's kinematics, so FK/IK and this model agree by construction.
+  kinematics_file is either the nominal DH yaml (dh: d, a, alpha; theta_offset) or a cell's
+  calibration as ur_calibration writes it (kinematics: shoulder .. wrist_3: x y z roll pitch yaw,
+  each joint's origin from the previous link, as ur_description's macro reads it).
 
   Frames (as the UR ROS driver's description):
     ${prefix}base_link   ROS mounting frame of the robot
@@ -41,14 +44,21 @@
 
   <xacro:macro name="ur5e_joint" params="prefix name parent child i kin lim">
     <!-- joint i (1..6): origin Tx(a[i-2]) Rx(alpha[i-2]) Tz(d[i-1]), rotation about z -->
-    <xacro:property name="a_prev" value="${kin['dh']['a'][i-2] if i > 1 else 0.0}"/>
-    <xacro:property name="al_prev" value="${kin['dh']['alpha'][i-2] if i > 1 else 0.0}"/>
-    <xacro:property name="d_i" value="${kin['dh']['d'][i-1]}"/>
     <xacro:property name="jl" value="${lim['joint_limits'][name]}"/>
     <joint name="${prefix}${name}" type="revolute">
       <parent link="${parent}"/>
       <child link="${child}"/>
-      <origin xyz="${a_prev} ${-sin(al_prev)*d_i} ${cos(al_prev)*d_i}" rpy="${al_prev} 0 ${kin['theta_offset'][i-1]}"/>
+      <xacro:if value="${'kinematics' in kin}">
+        <!-- a calibrated arm (ur_calibration): the joint's origin as measured -->
+        <xacro:property name="seg" value="${kin['kinematics'][['shoulder', 'upper_arm', 'forearm', 'wrist_1', 'wrist_2', 'wrist_3'][i-1]]}"/>
+        <origin xyz="${seg['x']} ${seg['y']} ${seg['z']}" rpy="${seg['roll']} ${seg['pitch']} ${seg['yaw']}"/>
+      </xacro:if>
+      <xacro:unless value="${'kinematics' in kin}">
+        <xacro:property name="a_prev" value="${kin['dh']['a'][i-2] if i > 1 else 0.0}"/>
+        <xacro:property name="al_prev" value="${kin['dh']['alpha'][i-2] if i > 1 else 0.0}"/>
+        <xacro:property name="d_i" value="${kin['dh']['d'][i-1]}"/>
+        <origin xyz="${a_prev} ${-sin(al_prev)*d_i} ${cos(al_prev)*d_i}" rpy="${al_prev} 0 ${kin['theta_offset'][i-1]}"/>
+      </xacro:unless>
       <axis xyz="0 0 1"/>
       <limit lower="${jl['min_position']}" upper="${jl['max_position']}"
              velocity="${jl['max_velocity']}" effort="${jl['max_effort']}"/>
@@ -64,8 +74,8 @@
     <xacro:property name="lim" value="${load_yaml(limits_file)}"/>
     <xacro:property name="phy" value="${load_yaml(physical_file)}"/>
     <xacro:property name="m" value="${phy['mass']}"/>
-    <xacro:property name="a2" value="${kin['dh']['a'][1]}"/>
-    <xacro:property name="a3" value="${kin['dh']['a'][2]}"/>
+    <xacro:property name="a2" value="${kin['kinematics']['forearm']['x'] if 'kinematics' in kin else kin['dh']['a'][1]}"/>
+    <xacro:property name="a3" value="${kin['kinematics']['wrist_1']['x'] if 'kinematics' in kin else kin['dh']['a'][2]}"/>
 
     <material name="ur_grey"><color rgba="0.75 0.76 0.78 1"/></material>
     <material name="ur_blue"><color rgba="0.20 0.45 0.75 1"/></material>

@@ -139,14 +139,22 @@ class UR5eKinematics:
 
     @classmethod
     def from_yaml(cls, path: str, tool: Optional[np.ndarray] = None) -> "UR5eKinematics":
-        """Build from ur5e_description's default_kinematics.yaml."""
-        with open(path) as f:
-            data = yaml.safe_load(f)
+        """Build from ur5e_description's default_kinematics.yaml (dh: d, a, alpha), or from a
+        cell's calibration as ur_calibration writes it (kinematics: shoulder .. wrist_3, each
+        x y z roll pitch yaw): then a :class:`CalibratedUR5eKinematics`."""
+        try:
+            with open(path) as f:
+                data = yaml.safe_load(f)
+        except (OSError, yaml.YAMLError) as e:
+            raise KinematicsError(f"cannot read the kinematics file {path}: {e}") from e
+        if isinstance(data, dict) and "kinematics" in data and "dh" not in data:
+            return CalibratedUR5eKinematics.from_calibration(data["kinematics"], tool, path)
         try:
             dh = data["dh"]
             return cls(dh["d"], dh["a"], dh["alpha"], data.get("theta_offset", [0.0] * 6), tool)
         except (KeyError, TypeError) as e:
-            raise KinematicsError(f"{path}: missing DH entry {e}") from e
+            raise KinematicsError(f"{path}: neither DH parameters (dh: d, a, alpha) nor a ur_calibration "
+                                  f"file (kinematics: shoulder .. wrist_3): missing {e}") from e
 
     def with_tool(self, tool: Optional[np.ndarray]) -> "UR5eKinematics":
         """The same arm with another tool transform (tool0 -> TCP)."""
@@ -190,8 +198,13 @@ class UR5eKinematics:
         """
         return [tuple(_wrap(a) for a in s) for s in self._solve(T, q6_default)]
 
-    def _solve(self, T, q6_default: float) -> List[Tuple[float, ...]]:
-        """The solutions, angles not wrapped (within a few turns of (-pi, pi])."""
+    #: how far past the closed form's domain (|cos| > 1, the wrist centre inside d4) a target may be
+    #: and still be solved (clamped): exact arms need none; a calibrated one's starts need some
+    _clamp_tol = 1e-9
+
+    def _solve(self, T, q6_default: float, seed=None) -> List[Tuple[float, ...]]:
+        """The solutions, angles not wrapped (within a few turns of (-pi, pi]); `seed` is for
+        subclasses that refine numerically."""
         T = np.asarray(T, float)
         if T.shape != (4, 4):
             raise KinematicsError(f"target pose must be a 4x4 matrix, got shape {T.shape}")
@@ -210,7 +223,7 @@ class UR5eKinematics:
         # shoulder pan: the wrist centre p05 must be d4 off the pan axis
         p05x, p05y = px - d6 * r02, py - d6 * r12
         rho = sqrt(p05x * p05x + p05y * p05y)
-        if rho < abs(d4) - 1e-12:
+        if rho < abs(d4) - max(1e-12, self._clamp_tol * abs(d4)):
             return []
         phi = acos(max(-1.0, min(1.0, d4 / rho))) if rho > 0 else 0.0
         psi = atan2(p05y, p05x)
@@ -218,7 +231,7 @@ class UR5eKinematics:
         for t1 in (psi + phi + math.pi / 2, psi - phi + math.pi / 2):
             s1, c1 = sin(t1), cos(t1)
             c5 = (px * s1 - py * c1 - d4) / d6
-            if abs(c5) > 1.0 + 1e-9:
+            if abs(c5) > 1.0 + self._clamp_tol:
                 continue
             c5 = max(-1.0, min(1.0, c5))
             # |sin t5| from the rotation (s5 sin t6, s5 cos t6): acos(c5) resolves it only to 1e-8 near
@@ -240,7 +253,7 @@ class UR5eKinematics:
                 x = c1 * p4x + s1 * p4y
                 y = p4z - d1
                 c3 = (x * x + y * y - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
-                if abs(c3) > 1.0 + 1e-9:
+                if abs(c3) > 1.0 + self._clamp_tol:
                     continue
                 c3 = max(-1.0, min(1.0, c3))
                 # x4 = c5 c6 x6 - c5 s6 y6 - s5 z6; theta2+3+4 is its angle in frame 1's x-y
@@ -272,7 +285,7 @@ class UR5eKinematics:
             UnreachableError: no solution, or none inside the limits.
         """
         seed = self._check_q(seed)
-        sols = self._solve(T, seed[5])
+        sols = self._solve(T, seed[5], seed)
         if not sols:
             raise UnreachableError(
                 f"pose out of reach: position {np.round(np.asarray(T)[:3, 3], 4).tolist()} m "
@@ -315,6 +328,116 @@ class UR5eKinematics:
         if len(t) != 6 or not all(math.isfinite(x) for x in t):
             raise KinematicsError(f"joint vector must be 6 finite numbers, got {q!r}")
         return t
+
+
+#: ur_calibration's (and ur_description's) names of the six joint origins
+CALIBRATION_SEGMENTS = ("shoulder", "upper_arm", "forearm", "wrist_1", "wrist_2", "wrist_3")
+
+
+def rpy_matrix(x: float, y: float, z: float, roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """(4, 4) of a URDF origin: translation (x, y, z), rotation Rz(yaw) Ry(pitch) Rx(roll)."""
+    from scipy.spatial.transform import Rotation
+
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("xyz", [roll, pitch, yaw]).as_matrix()  # extrinsic x, y, z: URDF's rpy
+    T[:3, 3] = [x, y, z]
+    return T
+
+
+class CalibratedUR5eKinematics(UR5eKinematics):
+    """A UR5e with its calibrated kinematics (ur_calibration's output): each joint's origin from the
+    previous link is a measured transform, so the chain is the nominal DH one only approximately.
+
+    FK multiplies the measured origins (exactly as the URDF built from the same file does).
+    IK starts from the closed-form solutions of the nominal DH structure nearest the
+    calibration and refines each by Newton steps on the exact chain (geometric Jacobian) to
+    `ik_tol` m / rad; a solution that does not converge is dropped.
+
+    Args:
+        origins: six (4, 4) joint origins (shoulder .. wrist_3) in the previous link's frame.
+        tool: as UR5eKinematics'.
+    """
+
+    ik_tol = 1e-10
+    ik_iterations = 40
+    _clamp_tol = 0.02
+
+    def __init__(self, origins: Sequence[np.ndarray], tool: Optional[np.ndarray] = None):
+        O = [np.asarray(o, float).reshape(4, 4) for o in origins]
+        if len(O) != 6 or not all(np.all(np.isfinite(o)) for o in O):
+            raise KinematicsError("a calibrated UR5e needs six finite joint origins (shoulder .. wrist_3)")
+        self.origins = O
+        # the nominal structure nearest the calibration, for the closed-form start
+        d = (O[0][2, 3], 0.0, 0.0, O[3][2, 3], -O[4][1, 3], O[5][1, 3])
+        a = (0.0, O[2][0, 3], O[3][0, 3], 0.0, 0.0, 0.0)
+        super().__init__(d, a, (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0), (0.0,) * 6, tool)
+
+    @classmethod
+    def from_calibration(cls, kin: dict, tool: Optional[np.ndarray] = None, where: str = "calibration") \
+            -> "CalibratedUR5eKinematics":
+        try:
+            origins = [rpy_matrix(*(float(kin[n][k]) for k in ("x", "y", "z", "roll", "pitch", "yaw")))
+                       for n in CALIBRATION_SEGMENTS]
+        except (KeyError, TypeError, ValueError) as e:
+            raise KinematicsError(f"{where}: a ur_calibration file needs kinematics: {', '.join(CALIBRATION_SEGMENTS)}, "
+                                  f"each with x y z roll pitch yaw: {e}") from e
+        return cls(origins, tool)
+
+    def with_tool(self, tool: Optional[np.ndarray]) -> "UR5eKinematics":
+        return CalibratedUR5eKinematics(self.origins, tool)
+
+    def link_frames(self, q: Sequence[float]) -> List[np.ndarray]:
+        q = self._check_q(q)
+        T, out = np.eye(4), []
+        for o, qi in zip(self.origins, q):
+            c, s = math.cos(qi), math.sin(qi)
+            Rz = np.array([[c, -s, 0.0, 0.0], [s, c, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+            T = T @ o @ Rz
+            out.append(T)
+        return out
+
+    def fk_frames(self, q: Sequence[float]) -> List[np.ndarray]:
+        return [T @ dh_matrix(0.0, 0.0, self.a[i], self.alpha[i]) for i, T in enumerate(self.link_frames(q))]
+
+    def _solve(self, T, q6_default: float, seed=None) -> List[Tuple[float, ...]]:
+        T = np.asarray(T, float)
+        starts = super()._solve(T, q6_default)  # checks T; the nominal structure's closed form
+        if seed is not None:  # near a singularity the closed form may miss the seed's branch
+            starts = list(starts) + [tuple(seed)]
+        target = T @ self.tool_inv if self.tool_inv is not None else T
+        out = []
+        for q0 in starts:
+            q = self._refine(np.array(q0, float), target)
+            if q is not None and not any(np.abs(np.angle(np.exp(1j * (q - np.array(o))))).max() < 1e-7 for o in out):
+                out.append(tuple(q.tolist()))
+        return out
+
+    def _refine(self, q: np.ndarray, target: np.ndarray) -> Optional[np.ndarray]:
+        """Newton steps on the exact chain from q towards the tool0 pose `target`."""
+        for _ in range(self.ik_iterations):
+            frames = self.link_frames(q)
+            E = frames[-1]
+            dp = target[:3, 3] - E[:3, 3]
+            Rerr = target[:3, :3] @ E[:3, :3].T
+            w = 0.5 * np.array([Rerr[2, 1] - Rerr[1, 2], Rerr[0, 2] - Rerr[2, 0], Rerr[1, 0] - Rerr[0, 1]])
+            if np.linalg.norm(dp) < self.ik_tol and np.linalg.norm(w) < self.ik_tol:
+                return q
+            J = np.zeros((6, 6))
+            for i, F in enumerate(frames):
+                z, p = F[:3, 2], F[:3, 3]
+                J[:3, i] = np.cross(z, E[:3, 3] - p)
+                J[3:, i] = z
+            # Newton steps of at most 0.2 rad: near a singularity a full step would jump to another
+            # branch; the limit keeps it to the solution nearest the start
+            try:
+                step = np.linalg.solve(J, np.concatenate([dp, w]))
+            except np.linalg.LinAlgError:
+                return None
+            n = float(np.abs(step).max())
+            q = q + (step * (0.2 / n) if n > 0.2 else step)
+        frames = self.link_frames(q)
+        ok = np.linalg.norm(target[:3, 3] - frames[-1][:3, 3]) < 1e-7
+        return q if ok else None
 
 
 def _check_rigid(r00, r01, r02, r10, r11, r12, r20, r21, r22, px, py, pz) -> None:

@@ -10,9 +10,10 @@
   <arg name="camera_tilt" default="0.0" doc="nominal camera mount: tilt (rad) about tool0 y"/>
   <arg name="layout_file" default="$(find ur5e_station_description)/config/layout.yaml" doc="station layout yaml"/>
   <arg name="gripper_config" default="$(find robotiq_2f85_description)/config/robotiq_2f85.yaml" doc="gripper data yaml"/>
+  <arg name="kinematics" default="$(find ur5e_description)/config/ur5e/default_kinematics.yaml" doc="the arm's kinematics: the nominal DH yaml, or a cell's ur_calibration output (x y z roll pitch yaw per joint)"/>
   <param name="$(arg description_param)"
          command="$(find ur5e_description)/scripts/xacro '$(find ur5e_station_description)/urdf/station.urdf.xacro'
                   belt_shape:=$(arg belt_shape) belt_length:=$(arg belt_length) belt_radius:=$(arg belt_radius)
                   camera_z:=$(arg camera_z) camera_lateral:=$(arg camera_lateral) camera_tilt:=$(arg camera_tilt)
-                  layout_file:=$(arg layout_file) gripper_config:=$(arg gripper_config)"/>
+                  layout_file:=$(arg layout_file) gripper_config:=$(arg gripper_config) kinematics_file:=$(arg kinematics)"/>
 </launch>
