@@ -6,6 +6,12 @@
 -->
 <launch>
   <arg name="driver" default="real" doc="the drivers' contracts: real (ur_robot_driver, robotiq_2f_gripper_action_server) or legacy (the simulator's legacy profile); see movement.launch"/>
+  <arg name="arm_action" default="scaled_pos_joint_traj_controller/follow_joint_trajectory" doc="the arm's FollowJointTrajectory action"/>
+  <arg name="gripper_action" default="$(eval 'gripper' if arg('driver') == 'real' else 'gripper_controller/gripper_cmd')" doc="the gripper's GripperCommand action (robotiq_2f_gripper_action_server: its gripper_name)"/>
+  <arg name="gripper_min_effort" default="$(eval 30.0 if arg('driver') == 'real' else 0.0)" doc="N, the smallest max_effort the gripper driver accepts"/>
+  <arg name="gripper_max_effort" default="$(eval 100.0 if arg('driver') == 'real' else 235.0)" doc="N, the largest max_effort the gripper driver accepts"/>
+  <arg name="detection_weights" default="" doc="the detector's ONNX weights (retrained on a cell's frames); empty: the shipped ones"/>
+  <arg name="dry_run" default="false" doc="commissioning: the movement server plans and shows every goal (movement/planned_path), nothing moves"/>
   <arg name="velocity_scaling" default="0.0" doc="scale the arm's joint velocity and acceleration limits, (0, 1] (0.25: a slow first run on a cell); 0: motion.yaml's"/>
   <arg name="gripper_closing_time" default="0.0" doc="s, the gripper's full stroke from a first measurement; 0: the saved file, else measured at start when nothing is held"/>
   <arg name="closing_time_file" default="$(env HOME)/.ros/ur5e_station/gripper_closing_time.yaml" doc="where the movement server keeps the measured closing time ({log_dir}/{run_id}: this launch's log folder)"/>
@@ -35,6 +41,11 @@
     <arg name="driver" value="$(arg driver)"/>
     <arg name="home_joints" value="$(arg home_joints)"/>
     <arg name="velocity_scaling" value="$(arg velocity_scaling)"/>
+    <arg name="dry_run" value="$(arg dry_run)"/>
+    <arg name="arm_action" value="$(arg arm_action)"/>
+    <arg name="gripper_action" value="$(arg gripper_action)"/>
+    <arg name="gripper_min_effort" value="$(arg gripper_min_effort)"/>
+    <arg name="gripper_max_effort" value="$(arg gripper_max_effort)"/>
     <arg name="gripper_closing_time" value="$(arg gripper_closing_time)"/>
     <arg name="closing_time_file" value="$(arg closing_time_file)"/>
     <arg name="kinematics" value="$(arg kinematics)"/>
@@ -46,6 +57,7 @@
     <arg name="refiner" value="$(arg detection_refiner)"/>
     <arg name="machine" value="$(arg detection_machine)"/>
     <arg name="image_topic" value="$(arg image_topic)"/>
+    <arg name="weights" value="$(arg detection_weights)"/>
   </include>
   <node name="controller" pkg="ur5e_controller" type="ur5e_controller_node" output="screen" respawn="true">
     <param name="tracking_config" value="$(find ur5e_controller)/config/tracking.yaml"/>
@@ -59,6 +71,7 @@
     <param name="follow_correction" value="$(arg follow_correction)"/>
     <param name="pick_log" value="$(arg pick_log)"/>
     <param name="kinematics" value="$(arg kinematics)"/>
+    <param name="velocity_scaling" value="$(arg velocity_scaling)"/>
     <param name="world_frame" value="$(arg world_frame)"/>
     <param name="image_topic" value="$(arg image_topic)"/>
     <param name="camera_info_topic" value="$(arg camera_info_topic)"/>

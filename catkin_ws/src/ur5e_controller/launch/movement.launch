@@ -11,6 +11,7 @@
   <arg name="driver" default="real" doc="real (ur_robot_driver + robotiq_2f_gripper_action_server contracts) or legacy (the simulator's legacy profile)"/>
   <arg name="motion_config" default="$(find ur5e_motion)/config/motion.yaml" doc="home/place poses, grasp geometry, speeds"/>
   <arg name="kinematics" default="$(find ur5e_description)/config/ur5e/default_kinematics.yaml" doc="the arm's kinematics (DH yaml, or a cell's ur_calibration output) for IK and FK"/>
+  <arg name="dry_run" default="false" doc="commissioning: plan every goal and show it (movement/planned_path in rviz), move nothing (goals end with cause dry_run)"/>
   <arg name="velocity_scaling" default="0.0" doc="scale every joint velocity and acceleration limit, (0, 1] (0.25 for a slow first run on a cell); 0: motion.yaml's"/>
   <arg name="arm_action" default="scaled_pos_joint_traj_controller/follow_joint_trajectory" doc="FollowJointTrajectory action of the arm"/>
   <arg name="gripper_action" default="$(eval 'gripper' if arg('driver') == 'real' else 'gripper_controller/gripper_cmd')" doc="GripperCommand action of the gripper (robotiq_2f_gripper_action_server: its gripper_name)"/>
@@ -32,6 +33,7 @@
     <param name="motion_config" value="$(arg motion_config)"/>
     <param name="kinematics" value="$(arg kinematics)"/>
     <param name="velocity_scaling" value="$(arg velocity_scaling)"/>
+    <param name="dry_run" value="$(arg dry_run)"/>
     <param name="arm_action" value="$(arg arm_action)"/>
     <param name="gripper_action" value="$(arg gripper_action)"/>
     <param name="gripper_min_gap" value="$(arg gripper_min_gap)"/>

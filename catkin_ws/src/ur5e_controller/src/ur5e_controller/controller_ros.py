@@ -108,6 +108,10 @@ class ControllerNode:
         home = parse_home_joints(p("home_joints", ""), limits)
         if home is not None:
             self.mcfg = dataclasses.replace(self.mcfg, home_joints=home)
+        scale = p("velocity_scaling", 0.0, float)  # as the movement server's: the estimates must match its plans
+        if scale:
+            self.mcfg = dataclasses.replace(self.mcfg, velocity_scaling=scale,
+                                            acceleration_scaling=min(self.mcfg.acceleration_scaling, scale))
         self.planner = MotionPlanner(kin, limits, self.mcfg, T_world_base, checker=None)  # estimates only
         info_topic = p("camera_info_topic", "ur5e/camera/camera_info", str)
         self.info = rospy.wait_for_message(info_topic, CameraInfo, timeout=60)

@@ -62,11 +62,13 @@ from control_msgs.msg import (
     GripperCommandActionFeedback,
     GripperCommandGoal,
 )
+from geometry_msgs.msg import Point
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Bool, ColorRGBA, Float64
 from std_srvs.srv import Trigger, TriggerResponse
 from ur5e_station_msgs.msg import GripperState as GripperStateMsg
 from ur5e_station_msgs.msg import MovementAction, MovementFeedback, MovementGoal, MovementResult
+from visualization_msgs.msg import Marker
 
 from ur5e_motion.collision import CollisionChecker
 from ur5e_motion.config import CollisionConfig, MotionConfig, PlanningLimits, default_paths
@@ -132,6 +134,9 @@ class MovementServer:
             self.cfg = dataclasses.replace(self.cfg, velocity_scaling=scale, acceleration_scaling=min(
                 self.cfg.acceleration_scaling, scale))
         self.kin = UR5eKinematics.from_yaml(p("kinematics", paths["kinematics"]), tool=self.cfg.tool_transform())
+        # a dry run (commissioning): plans are made and shown (~planned_path), nothing moves
+        self.dry_run = p("dry_run", False, bool)
+        self.pub_path = rospy.Publisher("~planned_path", Marker, queue_size=2, latch=True)
         self.prefix = p("prefix", "", str)
         self.joint_names = [self.prefix + n for n in JOINT_NAMES]
         self.plan_frame = self.prefix + self.cfg.planning_frame
@@ -208,7 +213,7 @@ class MovementServer:
         self.closing_file = os.path.expanduser(p("closing_time_file", "~/.ros/ur5e_station/gripper_closing_time.yaml",
                                                  str).format(log_dir=rospkg.get_log_dir(),
                                                              run_id=rospy.get_param("/run_id", "norun")))
-        self._probe = p("probe_gripper", True, bool)
+        self._probe = p("probe_gripper", True, bool) and not self.dry_run
         self.closing_time, self.closing_source, v_ref = self._closing_time_at_start(
             p("closing_time", 0.0, float), p("measure_closing_time", True, bool))
         # every later stroke (pick closes, place releases) checks it: closing_time.py says how
@@ -361,6 +366,8 @@ class MovementServer:
         """(closing time, its source, the free stroke speed or None) without ever opening a
         gripper that may hold something: a probing close first (closing drops nothing)."""
         self.closing_time, self.closing_source = 0.85, "nominal"
+        if self.dry_run:
+            measure = False
         if self._probe:
             try:
                 held = self._grip(0.0, self.contract.gentle_effort, "the start-up probe (a gentle close)")
@@ -588,9 +595,25 @@ class MovementServer:
         T = cv.transform_matrix(self.tf.lookup_transform(self.plan_frame, g.frame_id, rospy.Time(0), rospy.Duration(1.0)))
         return (T @ np.array([g.x, g.y, g.z, 1.0]))[:3]
 
+    def _show_path(self, traj, what: str):
+        """The planned TCP path as a line strip in rviz (~planned_path, planning frame)."""
+        m = Marker(type=Marker.LINE_STRIP, action=Marker.ADD, ns="planned_path", id=0)
+        m.header.frame_id, m.header.stamp = self.plan_frame, rospy.Time.now()
+        m.pose.orientation.w, m.scale.x = 1.0, 0.004
+        m.color = ColorRGBA(1.0, 0.6, 0.0, 1.0) if self.dry_run else ColorRGBA(0.2, 0.8, 1.0, 0.8)
+        m.text = what
+        for q in traj.q[:: max(1, len(traj.q) // 100)]:
+            p = self.kin.fk(q)[:3, 3]
+            m.points.append(Point(*map(float, p)))
+        self.pub_path.publish(m)
+
     def _run(self, traj, gh, what, on_tick=None, start: float = 0.0):
         """Execute a planned trajectory through the arm's action (from sim time `start` if given);
-        preemptable; aborted with the reason when the robot stops."""
+        preemptable; aborted with the reason when the robot stops. A dry run shows it and stops."""
+        self._show_path(traj, what)
+        if self.dry_run:
+            raise Aborted(f"dry run: the {what} was planned ({traj.duration:.2f} s, shown on ~planned_path) and not "
+                          "executed", "dry_run")
         self.arm.send_goal(FollowJointTrajectoryGoal(trajectory=cv.trajectory_msg(traj, self.joint_names, start)))
         with self._robot_lock:
             scaling = max(self.robot.scaling, 0.05)
@@ -752,6 +775,8 @@ class MovementServer:
     def _open_for_pick(self, target: Optional[float] = None):
         """Open fully, or to `target` (a follow's approach_gap): the close's timing counts the
         stroke from there. Sent at the start of the approach; done before the close."""
+        if self.dry_run:  # nothing moves in a dry run, not even the fingers
+            return
         target = self.open_gap if target is None else target
         gap = self.gap()
         if gap is None or abs(gap - target) > 0.001:
@@ -859,6 +884,10 @@ class MovementServer:
             for _ in range(2):  # once more if the arm controller refused the start (the arm still moving)
                 try:
                     tr = self.planner.plan_home(self.settled_joints(), gap=self.gap())
+                    self._show_path(tr, "go home")
+                    if self.dry_run:
+                        return TriggerResponse(success=False, message=f"dry run: the way home was planned "
+                                                                      f"({tr.duration:.2f} s) and not executed")
                     self.arm.send_goal_and_wait(FollowJointTrajectoryGoal(trajectory=cv.trajectory_msg(tr, self.joint_names)),
                                                 rospy.Duration(tr.duration / max(self.robot.scaling, 0.05) + 10.0))
                 except (PlanningError, MotionError, Aborted) as e:
