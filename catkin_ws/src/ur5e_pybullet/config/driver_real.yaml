@@ -12,7 +12,9 @@ gripper_status_rate: 50.0   # Hz (sim): chosen, the Modbus RTU node's polling ra
 ur:
   # ur_robot_driver, config/ur5e_controllers.yaml
   joint_state_rate: 500.0       # Hz (sim): joint_state_controller publish_rate (loop_hz)
-  speed_scaling_rate: 500.0     # Hz (sim): speed_scaling_state_controller publish_rate (loop_hz)
+  speed_scaling_rate: 125.0     # Hz (sim): chosen; ur5e_controllers.yaml has the speed_scaling_state_controller
+                                # at loop_hz (500), which costs the simulator 375 more messages a
+                                # second to each subscriber (set 500 here to have it)
   action_monitor_rate: 20.0     # Hz (sim): the trajectory action's feedback
   stop_trajectory_duration: 0.5 # s (controller time): a cancel's stop
   constraints:

@@ -302,7 +302,8 @@ class SimBridge:
         names = self.sim.arm_joint_names
         self._js_order = sorted(range(len(names)), key=lambda i: names[i])   # ros_control's order
         self._js_msg = JointState(name=[names[i] for i in self._js_order])
-        self.scaling_period = 1.0 / float(g("ur/speed_scaling_rate", 500.0))
+        self.scaling_period = 1.0 / float(g("ur/speed_scaling_rate", 125.0))
+        self._scaling_msg = Float64()
         self.rq_period = 1.0 / float(g("gripper_status_rate", STATUS_RATE))
         self.gripper_name = g("gripper_name", "gripper")
         self.rq_logic = ServerLogic(self.rq_params)
@@ -379,12 +380,14 @@ class SimBridge:
         if samples:
             o, js = self._js_order, self._js_msg
             for ts, qs, qds, es in samples:
-                js.header.stamp = rospy.Time(0, int(round(ts * 1e9)))   # k / rate s, to the ns
+                ns = int(round(ts * 1e9))   # k / rate s, to the ns
+                js.header.stamp.secs, js.header.stamp.nsecs = divmod(ns, 1_000_000_000)
                 js.position, js.velocity, js.effort = qs[o].tolist(), qds[o].tolist(), es[o].tolist()
                 self.pub_js.publish(js)
         if sim.t + 1e-9 >= next_scaling:
             next_scaling += self.scaling_period
-            self.pub_scaling.publish(Float64(data=ur.speed_scaling))
+            self._scaling_msg.data = ur.speed_scaling
+            self.pub_scaling.publish(self._scaling_msg)
         if sim.t + 1e-9 >= next_rq:
             next_rq += self.rq_period
             self._rq_tick()
