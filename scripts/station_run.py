@@ -72,6 +72,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         import yaml
         from cv_bridge import CvBridge
         from sensor_msgs.msg import CameraInfo, Image
+        from std_srvs.srv import SetBool, Trigger
         from ur5e_station_msgs.msg import (
             BeltVelocity,
             BottleEvent,
@@ -170,6 +171,22 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         rospy.Subscriber("/ur5e/camera/image_raw", Image, on_image, queue_size=5, buff_size=2 ** 24)
         rospy.Subscriber("/controller/annotated_image", Image, on_annotated, queue_size=5, buff_size=2 ** 24)
         set_speed = rospy.ServiceProxy("/sim/set_belt_speed", SetBeltSpeed)
+        resume_after = s["pick"]["resume_after_stop"]
+        operator = {"stopped_at": None, "resumes": 0}
+
+        def resume():
+            """The operator after a robot stop: unlock, play, auto on (the controller waits for it)."""
+            for srv in ("/ur_hardware_interface/dashboard/unlock_protective_stop", "/ur_hardware_interface/dashboard/play"):
+                try:
+                    rospy.ServiceProxy(srv, Trigger)()
+                except rospy.ServiceException as e:
+                    say(f"  operator: {srv} failed: {e}")
+            time.sleep(0.5)
+            try:
+                r = rospy.ServiceProxy("/controller/auto", SetBool)(True)
+                return r.success, r.message
+            except rospy.ServiceException as e:
+                return False, str(e)
         inject_fault = rospy.ServiceProxy("/sim/inject_fault", InjectFault)
 
         # the controller is up when it publishes its status
@@ -205,6 +222,18 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
                 tc, vc = changes.pop(0)
                 set_speed(speed=vc)
                 say(f"  t = {now - t_start:5.1f} s  belt speed set to {vc} m/s (scenario)")
+            c = status[0]
+            if resume_after is not None and c is not None:
+                if c.state == "stopped" and operator["stopped_at"] is None:
+                    operator["stopped_at"] = now
+                    say(f"  t = {now - t_start:5.1f} s  the controller stopped: {c.message[:100]}")
+                elif c.state == "stopped" and now - operator["stopped_at"] >= resume_after:
+                    ok, msg = resume()
+                    operator["resumes"] += ok
+                    say(f"  t = {now - t_start:5.1f} s  operator: unlocked, played, auto on: {msg}")
+                    operator["stopped_at"] = None if ok else now
+                elif c.state != "stopped":
+                    operator["stopped_at"] = None
             while kills and now - t_start >= kills[0]:
                 kills.pop(0)
                 try:
@@ -257,6 +286,9 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
     rep["perception_stamp_to_tracks_ms_p50"] = round(float(np.percentile(sim_latency, 50)) * 1e3, 1) if sim_latency else None
     rep["scenario"] = os.path.relpath(scenario_path, ROOT) if scenario_path.startswith(ROOT) else scenario_path
     rep["scenario_values"] = s
+    rep["driver"] = s["driver"]
+    if resume_after is not None:
+        rep["operator_resumes"] = operator["resumes"]
     files = {"report": "report.json", "picks": "picks.json", "pick_log": "pick_log.csv", "summary": "summary.md",
              "plots": "plots.png",
              "video": "camera.mp4" if video["frames"] else None, "grasp_frames": "grasp_frames/"}

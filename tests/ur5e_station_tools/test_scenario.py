@@ -15,7 +15,29 @@ def test_defaults_are_the_originals_operating_point():
     s = validate({})
     assert s["belt"]["speed"] == 0.10 and s["bottles"]["spacing"] == 0.05 and s["gripper"]["closing_time"] == 0.85
     assert s["pick"] == {"mode": "auto", "strategy": "wait", "horizon": 0.0, "home_joints": None,
-                         "follow_correction": False}
+                         "follow_correction": False, "resume_after_stop": None}
+    assert s["driver"] == "real" and to_launch_args(s)["driver"] == "real", "the real drivers' contracts by default"
+
+
+@pytest.mark.parametrize("raw, fragment", [
+    ({"driver": "ros2"}, "'driver' must be one of"),
+    ({"driver": "legacy", "faults": {"protective_stop": [{"t": 10}]}}, "need 'driver: real'"),
+    ({"faults": {"program_stop": [{"t": 10, "duration": 5}]}}, "a stop lasts until the operator resumes"),
+    ({"faults": {"speed_slider": [{"t": 10}]}}, "needs 'fraction'"),
+    ({"faults": {"speed_slider": [{"t": 10, "fraction": 1.5}]}}, "out of range"),
+    ({"pick": {"resume_after_stop": -1}}, "resume_after_stop"),
+])
+def test_robot_faults_and_the_operator_say_what_is_wrong(raw, fragment):
+    with pytest.raises(ScenarioError, match=fragment):
+        validate(raw)
+
+
+def test_robot_faults_become_simulator_faults():
+    from ur5e_station_tools.scenario import fault_requests
+
+    s = validate({"faults": {"protective_stop": [{"t": 30}], "speed_slider": [{"t": 5, "duration": 10, "fraction": 0.5}]},
+                  "pick": {"resume_after_stop": 8}})
+    assert fault_requests(s) == [("speed_slider", 5.0, 10.0, {"fraction": 0.5}), ("protective_stop", 30.0, 0.0, {})]
 
 
 @pytest.mark.parametrize("path", SCENARIOS)

@@ -257,3 +257,14 @@ def test_the_cell_side_sources_name_neither_the_simulator_nor_torch_nor_ground_t
                 if re.search(r"ur5e_pybullet|import torch|sim/ground_truth|sim/bottle_events|BottleState|BottleEvent", line):
                     hits.append(f"{os.path.relpath(path, SRC)}:{i}: {line.strip()}")
     assert not hits, "\n".join(hits)
+
+
+def test_every_pip_only_key_is_in_the_workspaces_rosdep_file():
+    import yaml
+
+    with open(os.path.join(os.path.dirname(SRC), "rosdep.yaml")) as f:
+        keys = set(yaml.safe_load(f))
+    used = {k for d in packages().values() for k in declared(d)["run"] | declared(d)["test"] if k.endswith("-pip")}
+    assert used, "no pip-only key is used: the test checks nothing"
+    assert used <= keys, f"catkin_ws/rosdep.yaml lacks {sorted(used - keys)}"
+    assert {v for v in ROSDEP.values() if v and v.endswith("-pip")} <= keys

@@ -16,6 +16,7 @@
   <exec_depend>robotiq_2f85_description</exec_depend>
   <!-- ROS-free core (pybullet and ruckig from PyPI: requirements/runtime.txt, catkin_ws/rosdep.yaml) -->
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-pybullet-pip</exec_depend>
   <exec_depend>python3-ruckig-pip</exec_depend>

@@ -33,7 +33,7 @@
   <arg name="home_joints" default="" doc="the observation pose (where the camera's frames are used), 6 joint positions (rad) as a yaml list; empty: motion.yaml's home_joints"/>
   <arg name="min_fresh_hits" default="3" doc="auto mode picks a bottle only after this many detections of it since the arm came back from the last pick (0: off)"/>
   <arg name="pick_log" default="$(env HOME)/.ros/ur5e_station/pick_log.csv" doc="append-only CSV of every pick attempt and every bottle that passed (survives a crash; appended to across runs)"/>
-  <arg name="detection_backend" default="onnx" doc="onnx, torch or ultralytics"/>
+  <arg name="detection_backend" default="onnx" doc="onnx or ultralytics (see detection.launch)"/>
   <arg name="detection_refiner" default="default" doc="the detector's second stage: default, none, or a weights file"/>
   <arg name="detection_machine" default="" doc="machine (declared with &lt;machine&gt;) to run the detector on; empty: this one"/>
 

@@ -2,9 +2,9 @@
 <!-- The lip detector: GetPoses service object_detect/get_poses and the per-frame stream
      object_detect/detections (ur5e_station_msgs/LipDetections) of the wrist camera. -->
 <launch>
-  <arg name="backend" default="onnx" doc="onnx (onnxruntime), torch, or ultralytics (needs the optional ultralytics package and YOLOv8 weights)"/>
+  <arg name="backend" default="onnx" doc="onnx (onnxruntime, the station's), or ultralytics (needs the optional ultralytics package and YOLOv8 weights); the torch backend is the training tools' (scripts/bench detection)"/>
   <arg name="weights" default="" doc="weights file; empty: the package's models/lip_detector.onnx or .pt"/>
-  <arg name="refiner" default="default" doc="the second stage (torch and onnx backends): default (the package's models/lip_refiner.onnx or .pt), none (the first stage alone), or a weights file"/>
+  <arg name="refiner" default="default" doc="the second stage (onnx backend): default (the package's models/lip_refiner.onnx), none (the first stage alone), or an .onnx file"/>
   <arg name="second_look" default="8" doc="with the refiner: how many secondary cells (beside stage 1's peaks, unexplained by a lip found) it also crops per frame; 0: none"/>
   <arg name="threads" default="1" doc="CPU threads for the network"/>
   <arg name="score_threshold" default="0.3" doc="minimum lip score"/>

@@ -11,7 +11,7 @@
 -->
 <launch>
   <!-- viewing -->
-  <arg name="gui" default="false" doc="start rviz (needs a display, e.g. Xvfb + noVNC, see README)"/>
+  <arg name="gui" default="false" doc="start rviz (needs a display, e.g. Xvfb + noVNC: docs/controller.md)"/>
   <arg name="rviz_config" default="$(find ur5e_station_description)/rviz/station.rviz" doc="rviz config file"/>
   <!-- simulator -->
   <arg name="sim_config" default="$(find ur5e_pybullet)/config/sim.yaml" doc="simulator defaults yaml (private params of the sim node)"/>
@@ -59,7 +59,7 @@
   <arg name="follow_correction" default="false" doc="with picking and strategy follow: correct each pick in flight from the wrist camera's frames while the arm moves"/>
   <arg name="home_joints" default="" doc="with picking: the observation pose, 6 joint positions (rad) as a yaml list; empty: motion.yaml's home_joints (scripts/observation_pose --tilt-deg 15: the camera turned upstream)"/>
   <arg name="pick_log" default="$(env HOME)/.ros/ur5e_station/pick_log.csv" doc="with picking: the controller's append-only CSV of every pick attempt and every bottle that passed"/>
-  <arg name="detection_backend" default="onnx" doc="with picking: onnx, torch or ultralytics"/>
+  <arg name="detection_backend" default="onnx" doc="with picking: onnx or ultralytics (see ur5e_controller detection.launch)"/>
   <arg name="detection_refiner" default="default" doc="with picking: the detector's second stage: default, none, or a weights file"/>
   <arg name="detection_machine" default="" doc="with picking: a machine declared with &lt;machine&gt; to run the detector on; empty: this one"/>
 
@@ -124,7 +124,7 @@
   </node>
 
   <include if="$(arg picking)" file="$(find ur5e_controller)/launch/controller.launch">
-    <arg name="driver" value="legacy"/>
+    <arg name="driver" value="$(arg driver)"/>
     <!-- the simulator's gripper differs from run to run: its measured closing time is kept per launch -->
     <arg name="closing_time_file" value="{log_dir}/{run_id}/gripper_closing_time.yaml"/>
     <arg name="mode" value="$(arg mode)"/>

@@ -15,8 +15,8 @@ horizon from the planner's estimate, send the pick (movement action) with a cont
 close_gripper_time (strategy wait, the original's) or the lip's predicted position and velocity at
 the follow plan's grasp time (strategy follow), then the place. Every attempt goes to ~pick_events.
 ~stop (std_srvs/Trigger) cancels the running goal and turns auto mode off; ~go_home (Trigger)
-sends the arm to the observation pose. Nothing moves without an operator's intent (cycle.py): a
-bottle held at start waits for auto mode or a pick request, then goes into the bin first.
+sends the arm to the observation pose. Nothing moves without an operator's intent (cycle.py),
+except that a bottle the gripper holds when the controller starts goes into the bin first.
 
 The robot's state as the UR driver publishes it (robot_program_running, safety_mode,
 speed_scaling_factor): a protective stop or a stopped program turns auto mode off and stops the

@@ -216,9 +216,11 @@ class MovementServer:
         self._probe = p("probe_gripper", True, bool) and not self.dry_run
         self.closing_time, self.closing_source, v_ref = self._closing_time_at_start(
             p("closing_time", 0.0, float), p("measure_closing_time", True, bool))
-        # every later stroke (pick closes, place releases) checks it: closing_time.py says how
-        self._learner = (ClosingTimeLearner(self.closing_time, v_ref) if v_ref and p("learn_closing_time", True, bool)
-                         else None)
+        # every later stroke (pick closes, place releases) checks it: closing_time.py says how. A
+        # closing time given or nominal has no measured speed: the fingers' one speed over the
+        # stroke (Robotiq's, the simulator's) is the stroke over the closing time
+        v_ref = v_ref or self.open_gap / self.closing_time
+        self._learner = ClosingTimeLearner(self.closing_time, v_ref) if p("learn_closing_time", True, bool) else None
         self._learn_from_release = p("learn_from_release", True, bool)
         rospy.set_param("~gripper_closing_time", self.closing_time)  # for the controller's timing
         self._publish_gripper()

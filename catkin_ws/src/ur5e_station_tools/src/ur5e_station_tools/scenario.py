@@ -2,13 +2,19 @@
 
     seed: 1
     duration: 300            # sim seconds
+    driver: real             # the simulator's driver profile: real (ur_robot_driver's and Robotiq's
+                             # contracts) or legacy (docs/simulation.md, "Driver profiles")
     belt: {speed: 0.10, shape: straight, radius: 0.6, length: 2.0, speed_changes: []}   # [[t, speed], ...]
     bottles: {spacing: 0.05, spacing_jitter: 0.0, lateral_jitter: 0.02, colors: random}
     camera: {width: 640, height: 480, rate: 15, mount_tilt_deg: 0}
     gripper: {closing_time: 0.85}
-    pick: {mode: auto, strategy: wait, horizon: 0, home_joints: null, follow_correction: false}
+    pick: {mode: auto, strategy: wait, horizon: 0, home_joints: null, follow_correction: false,
+           resume_after_stop: null}
                              # home_joints null: motion.yaml's observation pose; follow_correction: a
-                             # follow corrected in flight from the wrist camera
+                             # follow corrected in flight from the wrist camera; resume_after_stop: s
+                             # after the controller stopped (a protective stop, the program stopped)
+                             # that the runner, as the operator, unlocks, plays and turns auto on
+                             # (null: never)
     faults:                  # none by default; t: s after the run starts, as belt.speed_changes
       camera_dropout: []     # [{t, duration}]: no camera frames
       camera_latency: []     # [{t, duration, latency, jitter: 0, distribution: uniform|gaussian}]
@@ -16,6 +22,9 @@
       lighting: []           # [{t, duration, ambient, diffuse, specular, direction, color}] (any of them)
       nudge: []              # [{t, x, dy, duration: 0.5}]: the bottle nearest world x pushed dy sideways
       kill_detector: []      # [t, ...]: the lip detector crashes (SIGKILL) and respawns
+      protective_stop: []    # [{t}] (driver real): the robot protective-stops
+      program_stop: []       # [{t}] (driver real): the robot program (External Control) stops
+      speed_slider: []       # [{t, duration, fraction}] (driver real): the pendant's speed slider
 
 Every key is optional (the defaults above) and every unknown key is an error, named with where
 it is; values are checked for type and range. `to_launch_args()` gives the arguments of the
@@ -35,13 +44,15 @@ import yaml
 DEFAULTS: Dict[str, Any] = {
     "seed": 1,
     "duration": 300.0,
+    "driver": "real",
     "belt": {"speed": 0.10, "shape": "straight", "radius": 0.6, "length": 2.0, "speed_changes": []},
     "bottles": {"spacing": 0.05, "spacing_jitter": 0.0, "lateral_jitter": 0.02, "colors": "random"},
     "camera": {"width": 640, "height": 480, "rate": 15.0, "mount_tilt_deg": 0.0},
     "gripper": {"closing_time": 0.85},
-    "pick": {"mode": "auto", "strategy": "wait", "horizon": 0.0, "home_joints": None, "follow_correction": False},
+    "pick": {"mode": "auto", "strategy": "wait", "horizon": 0.0, "home_joints": None, "follow_correction": False,
+             "resume_after_stop": None},
     "faults": {"camera_dropout": [], "camera_latency": [], "gripper_slow": [], "lighting": [], "nudge": [],
-               "kill_detector": []},
+               "kill_detector": [], "protective_stop": [], "program_stop": [], "speed_slider": []},
 }
 
 # each fault kind's keys besides t and duration: (lo, hi, default; None: required)
@@ -51,7 +62,12 @@ FAULT_PARAMS: Dict[str, Dict[str, tuple]] = {
     "gripper_slow": {"factor": (1.0, 20.0, None)},
     "lighting": {"ambient": (0.0, 2.0, None), "diffuse": (0.0, 2.0, None), "specular": (0.0, 2.0, None)},
     "nudge": {"x": (-100.0, 100.0, None), "dy": (-0.3, 0.3, None)},
+    "protective_stop": {},
+    "program_stop": {},
+    "speed_slider": {"fraction": (0.0, 1.0, None)},
 }
+DRIVERS = ("real", "legacy")
+ROBOT_FAULTS = ("protective_stop", "program_stop", "speed_slider")   # the real-driver profile's only
 
 MODES = ("auto", "manual")
 # wait: the arm waits at the grasp pose for the bottle (the original's); follow: it matches the
@@ -98,6 +114,8 @@ def validate(raw: dict) -> dict:
         raise ScenarioError("a scenario is a yaml mapping")
     s = _merge(DEFAULTS, raw, "")
     _num(s, "seed", 0, 2 ** 31 - 1, integer=True)
+    if s["driver"] not in DRIVERS:
+        raise ScenarioError(f"'driver' must be one of {DRIVERS}, got {s['driver']!r}")
     _num(s, "duration", 1.0, 86400.0)
     _num(s, "belt.speed", -1.0, 1.0)
     _num(s, "belt.radius", 0.2, 5.0)
@@ -134,7 +152,19 @@ def validate(raw: dict) -> dict:
                 isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in hj)):
             raise ScenarioError(f"'pick.home_joints' must be null or 6 joint positions (rad), got {hj!r}")
         s["pick"]["home_joints"] = [float(v) for v in hj]
+    r = s["pick"]["resume_after_stop"]
+    if r is not None:
+        if isinstance(r, bool) or not isinstance(r, (int, float)) or not (math.isfinite(r) and 0 <= r <= 3600):
+            raise ScenarioError(f"'pick.resume_after_stop' must be null or 0-3600 s, got {r!r}")
+        s["pick"]["resume_after_stop"] = float(r)
     _faults(s["faults"])
+    if s["driver"] == "legacy" and any(s["faults"][k] for k in ROBOT_FAULTS):
+        raise ScenarioError(f"faults {', '.join(k for k in ROBOT_FAULTS if s['faults'][k])} need 'driver: real' "
+                            "(the legacy profile has no robot state)")
+    for kind in ("protective_stop", "program_stop"):
+        if any(e["duration"] for e in s["faults"][kind]):
+            raise ScenarioError(f"'faults.{kind}': a stop lasts until the operator resumes (duration must be 0; "
+                                "see pick.resume_after_stop)")
     return s
 
 
@@ -241,6 +271,7 @@ def to_launch_args(s: dict) -> Dict[str, Any]:
     colors = bt["colors"]
     return {
         "seed": s["seed"],
+        "driver": s["driver"],
         "belt_speed": b["speed"], "belt_shape": b["shape"], "belt_radius": b["radius"], "belt_length": b["length"],
         "bottle_spacing": bt["spacing"], "spacing_jitter": bt["spacing_jitter"], "lateral_jitter": bt["lateral_jitter"],
         "bottle_colors": colors if isinstance(colors, str) else "[" + ", ".join(map(str, colors)) + "]",

@@ -6,7 +6,7 @@ original's detection service; success/message say what was wrong with a bad imag
 Topic ~detections (ur5e_station_msgs/LipDetections): with ~stream, every frame of ~image_topic,
 stamped with the image's stamp (streaming use; stale frames are dropped, not queued).
 
-Parameters: backend (onnx | torch | ultralytics), weights (path; default the package's models/),
+Parameters: backend (onnx | ultralytics), weights (path; default the package's models/),
 refiner (default | none | a path: the second stage, backends.py), second_look (8: secondary cells the
 refiner also crops per frame, refine.py; 0: none), threads (1), score_threshold
 (0.3), image_topic (ur5e/camera/image_raw), stream (true).
