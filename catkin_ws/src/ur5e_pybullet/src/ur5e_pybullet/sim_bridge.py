@@ -376,13 +376,15 @@ class SimBridge:
         q, qd, eff = sim.arm.state()
         with self._lock:
             self._snapshot = (q, qd)
-        samples = self.js_resampler.add(sim.t, q, qd, eff)
+        o = self._js_order
+        samples = self.js_resampler.add(sim.t, q[o], qd[o], eff[o])
         if samples:
-            o, js = self._js_order, self._js_msg
-            for ts, qs, qds, es in samples:
+            js = self._js_msg
+            js.effort = samples[0][3].tolist()
+            for ts, qs, qds, _ in samples:
                 ns = int(round(ts * 1e9))   # k / rate s, to the ns
                 js.header.stamp.secs, js.header.stamp.nsecs = divmod(ns, 1_000_000_000)
-                js.position, js.velocity, js.effort = qs[o].tolist(), qds[o].tolist(), es[o].tolist()
+                js.position, js.velocity = qs.tolist(), qds.tolist()
                 self.pub_js.publish(js)
         if sim.t + 1e-9 >= next_scaling:
             next_scaling += self.scaling_period

@@ -226,18 +226,22 @@ class JointStateResampler:
         self._k = 0        # next sample index
 
     def add(self, t: float, q: np.ndarray, qd: np.ndarray, effort: np.ndarray):
-        out = []
+        k_end = int(math.floor(t * self.rate + 1e-6))     # the last sample index due at t
         if self._prev is None:
-            self._k = int(math.ceil(t * self.rate - 1e-9))
-            if abs(self._k / self.rate - t) < 1e-9:
-                out.append((self._k / self.rate, q, qd, effort))
+            self._k = int(math.ceil(t * self.rate - 1e-6))
+            self._prev = (t, q, qd)
+            if self._k <= k_end:
                 self._k += 1
-        else:
-            t0, q0, qd0 = self._prev
-            while self._k / self.rate <= t + 1e-9:
-                ts = self._k / self.rate
-                a = (ts - t0) / (t - t0) if t > t0 else 1.0
-                out.append((ts, q0 + a * (q - q0), qd0 + a * (qd - qd0), effort))
-                self._k += 1
+                return [(t, q, qd, effort)]
+            return []
+        t0, q0, qd0 = self._prev
         self._prev = (t, q, qd)
-        return out
+        if k_end < self._k:
+            return []
+        ts = [k / self.rate for k in range(self._k, k_end + 1)]
+        self._k = k_end + 1
+        if t <= t0:
+            return [(ts_i, q, qd, effort) for ts_i in ts]
+        a = ((np.array(ts) - t0) / (t - t0))[:, None]       # (m, 1): all samples at once
+        Q, QD = q0 + a * (q - q0), qd0 + a * (qd - qd0)
+        return [(ts[i], Q[i], QD[i], effort) for i in range(len(ts))]
