@@ -259,9 +259,13 @@ class ControllerNode:
 
     def _on_robot(self, **kw):
         with self._robot_lock:
+            was = self.robot.why_stopped()
             why = self.robot.update(rospy.get_time(), **kw)
+            now_why = self.robot.why_stopped()
         if why:
             self._robot_stopped(why)
+        elif now_why != was:  # the robot's state changed (a protective stop's safety mode after its program stop)
+            self._publish_status()
 
     def _robot_stopped(self, why: str):
         """The robot stopped (protective stop, program): auto off, the cycle stopped, the running
@@ -645,7 +649,7 @@ class ControllerNode:
                 if self.robot_status()[0] is None:
                     self._place()
             self._event("result", goal, False, cause, reason)
-            self.message = reason
+            self.message = self.cycle.stop_reason if self.cycle.state == State.STOPPED else reason
             return False, cause, reason
         self.cycle.placing(rospy.get_time())
         self._publish_status()
@@ -655,7 +659,7 @@ class ControllerNode:
             self.successes += 1
         cause = "" if ok else (res.cause if res is not None and res.cause == "robot" else "place")
         self._event("result", goal, ok, cause, "" if ok else (res.reason if res else "no result"))
-        self.message = "placed" if ok else "place failed"
+        self.message = self.cycle.stop_reason if self.cycle.state == State.STOPPED else "placed" if ok else "place failed"
         return ok, cause, "" if ok else (res.reason if res else "no result")
 
     def _place(self):
