@@ -130,6 +130,9 @@ class TestFaults(unittest.TestCase):
             ("gripper_slow", now + 1, 1.0, "{factor: .nan}", "out of range"),
             ("nudge", now + 1, 0.0, "{dy: 0.02}", "exactly one of 'id'"),
             ("kill_detector", now + 1, 0.0, "", "scenario runner"),
+            # the robot's faults exist in the driver:=real profile only (this test runs legacy)
+            ("protective_stop", now + 1, 0.0, "", "driver:=real"),
+            ("speed_slider", now + 1, 0.0, "{fraction: 0.5}", "driver:=real"),
         ]
         for kind, start, duration, params, words in cases:
             res = self.inject_srv(kind=kind, start=start, duration=duration, params_yaml=params)
