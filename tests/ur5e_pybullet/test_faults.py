@@ -3,6 +3,7 @@ plant and camera, measured from the outside (frame stamps, finger motion, pixels
 import math
 
 import numpy as np
+import pybullet as pb
 import pytest
 
 from conftest import OBSERVATION_Q, find_package
@@ -297,3 +298,31 @@ def test_a_schedule_in_the_config_is_applied(station_urdf):
         assert s.gripper.closing_time == pytest.approx(3 * s.cfg.closing_time)
     finally:
         s.close()
+
+
+# ------------------------------------------------------------------------------ camera bump
+@pytest.mark.parametrize("params, duration, words", [({}, 0.0, "give rpy_deg"), ({"rpy_deg": [0, 0, 0]}, 0.0, "zero"),
+                                                     ({"rpy_deg": [30, 0, 0]}, 0.0, "within"),
+                                                     ({"xyz_mm": [1, 2]}, 0.0, "list of 3"),
+                                                     ({"rpy_deg": [2, 0, 0]}, 5.0, "'duration' must be 0")])
+def test_a_bad_camera_bump_is_refused_with_a_reason(params, duration, words):
+    with pytest.raises(FaultError, match=words):
+        make_fault("camera_bump", 1.0, duration, params)
+
+
+def test_a_camera_bump_moves_the_true_camera_at_its_time_and_for_good(sim):
+    sim.faults.add(make_fault("camera_bump", 0.5, 0.0, {"rpy_deg": [2.0, 0.0, 0.0], "xyz_mm": [0.0, 3.0, 0.0]}), sim.t)
+    run(sim, 0.4)
+    p0, q0 = sim.true_camera_pose()
+    nominal = pb.multiplyTransforms(*sim.robot.link_pose(sim.camera_link), *sim.camera_mount)
+    np.testing.assert_allclose(p0, nominal[0], atol=1e-9)
+    run(sim, 0.3)
+    p1, q1 = sim.true_camera_pose()
+    # the arm is still: the camera moved by the bump, in its own frame
+    want = pb.multiplyTransforms(p0, q0, [0.0, 0.003, 0.0], pb.getQuaternionFromEuler([math.radians(2.0), 0, 0]))
+    np.testing.assert_allclose(p1, want[0], atol=2e-5)
+    angle = 2 * math.degrees(math.acos(min(1.0, abs(float(np.dot(q1, want[1]))))))
+    assert angle < 0.01, f"the camera turned {angle:.3f} deg off the bump"
+    run(sim, 1.0)
+    np.testing.assert_allclose(sim.true_camera_pose()[0], p1, atol=2e-5, err_msg="the bump lasts")
+    assert any("camera_bump" in what for _, what in sim.faults.log)

@@ -20,6 +20,10 @@ tells the controller side that it happens (it has to notice from its own inputs)
                      off the belt: physics decides
     belt_speed       the belt ramps to `speed` (m/s) at `start` and, with a duration, back to the
                      speed it had before at the end (what sim/set_belt_speed does, on a schedule)
+    camera_bump      the camera is knocked on its mount at `start`: the true optical frame turns by
+                     `rpy_deg` (roll, pitch, yaw about its own axes, degrees) and shifts by `xyz_mm`
+                     (in its own frame, mm), for good (duration must be 0); the calibration (camera
+                     TF, camera_info) is not told: only the images change
 
 Kinds of the `driver:=real` profile only (ur5e_pybullet.ur_driver; refused under `legacy`):
 
@@ -55,7 +59,7 @@ from .camera import Lighting
 from .errors import SimError
 
 KINDS = ("camera_dropout", "camera_latency", "gripper_slow", "lighting", "nudge", "belt_speed",
-         "protective_stop", "program_stop", "speed_slider")
+         "protective_stop", "program_stop", "speed_slider", "camera_bump")
 DRIVER_KINDS = ("protective_stop", "program_stop", "speed_slider")   # driver:=real only
 RUNNER_KINDS = ("kill_detector",)   # applied by scripts/station_run.py, not by the simulator
 NUDGE_DURATION = 0.5                # s, a nudge's push when its duration is 0
@@ -126,6 +130,7 @@ _KEYS = {
     "protective_stop": (),
     "program_stop": (),
     "speed_slider": ("fraction",),
+    "camera_bump": ("rpy_deg", "xyz_mm"),
 }
 
 
@@ -138,6 +143,14 @@ def _params(kind: str, params: dict) -> dict:
         return {}
     if kind == "speed_slider":
         return {"fraction": _number(kind, params, "fraction", 0.0, 1.0)}
+    if kind == "camera_bump":
+        if not params:
+            raise FaultError("camera_bump: give rpy_deg (degrees) and/or xyz_mm (mm): how the camera moved")
+        out = {"rpy_deg": _vector(kind, params, "rpy_deg", -20.0, 20.0) if "rpy_deg" in params else (0.0, 0.0, 0.0),
+               "xyz_mm": _vector(kind, params, "xyz_mm", -50.0, 50.0) if "xyz_mm" in params else (0.0, 0.0, 0.0)}
+        if max(map(abs, out["rpy_deg"] + out["xyz_mm"])) < 1e-6:
+            raise FaultError("camera_bump: a bump of zero moves nothing")
+        return out
     if kind == "camera_latency":
         out = {"latency": _number(kind, params, "latency", 0.0, 10.0),
                "jitter": _number(kind, params, "jitter", 0.0, 10.0, default=0.0),
@@ -192,6 +205,8 @@ def make_fault(kind: str, start: float, duration: float = 0.0, params: Optional[
         if not 0.0 <= v <= hi:
             raise FaultError(f"{kind}: '{name}' = {v} s must be within [0, {hi:g}] s"
                              + (" (0: to the end of the run)" if name == "duration" else ""))
+    if kind == "camera_bump" and duration != 0:
+        raise FaultError("camera_bump: 'duration' must be 0: a knocked camera stays where it went (recalibrate)")
     if kind in ("protective_stop", "program_stop") and duration != 0:
         raise FaultError(f"{kind}: 'duration' must be 0: it lasts until "
                          + ("unlock_protective_stop and play" if kind == "protective_stop" else "play")
@@ -318,6 +333,7 @@ class FaultInjector:
         self._belt_before: Dict[int, float] = {}
         self._driver_events: List[Tuple[float, int, Fault]] = []   # (time, 0 start / 1 end, fault)
         self._slider_before: Dict[int, float] = {}
+        self._bumps: List[Fault] = []
         self.driver = None   # the ur_driver.URRobot of driver:=real (attach_driver)
         self.log: List[Tuple[float, str]] = []   # (sim t, what happened), for the bridge to log
         for f in faults:
@@ -344,6 +360,8 @@ class FaultInjector:
             if not math.isinf(fault.end):
                 self._belt_events.append((fault.end, 1, fault))
             self._belt_events.sort(key=lambda e: (e[0], e[1]))
+        elif fault.kind == "camera_bump":
+            self._bumps.append(fault)
         elif fault.kind in DRIVER_KINDS:
             self._driver_events.append((fault.start, 0, fault))
             if fault.kind == "speed_slider" and not math.isinf(fault.end):
@@ -396,6 +414,11 @@ class FaultInjector:
                 self.log.append((t, f"fault {f.kind} over: belt back to {v:.3f} m/s"))
         while self._driver_events and self._driver_events[0][0] <= t + 1e-9:
             self._driver_event(t, *self._driver_events.pop(0)[1:])
+        for f in [f for f in self._bumps if f.start <= t + 1e-9]:
+            self._bumps.remove(f)
+            r, x = f.params["rpy_deg"], f.params["xyz_mm"]
+            self.sim.bump_camera([v / 1000.0 for v in x], [math.radians(v) for v in r])
+            self.log.append((t, f"fault camera_bump: the camera turned {list(r)} deg and moved {list(x)} mm on its mount"))
         for p in self._pushes:
             if not p.done and p.fault.start <= t + 1e-9:
                 self._push(p, t)

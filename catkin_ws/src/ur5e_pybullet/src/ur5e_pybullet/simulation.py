@@ -151,6 +151,17 @@ class Simulation:
         return outcome
 
     # ---------------------------------------------------------------- camera
+    def bump_camera(self, xyz, rpy) -> None:
+        """The camera knocked on its mount: the true optical frame moved by (xyz m, rpy rad),
+        expressed in itself. The calibration is not told; the images show it."""
+        q = pb.getQuaternionFromEuler(list(map(float, rpy)))
+        self._mount = tuple(map(list, pb.multiplyTransforms(self._mount[0], self._mount[1], list(map(float, xyz)), q)))
+
+    @property
+    def camera_mount(self):
+        """(xyz, quaternion xyzw) of the true optical frame in the URDF's nominal one (truth)."""
+        return tuple(self._mount[0]), tuple(self._mount[1])
+
     def true_camera_pose(self):
         """True optical frame pose in the world: the URDF's nominal one times the mount error."""
         p, q = self.robot.link_pose(self.camera_link)
