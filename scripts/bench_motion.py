@@ -134,7 +134,7 @@ def cycle_worker(cycles: int) -> dict:
         from model_spawner.bottle import BottleSpec, bottle_urdf
         from ur5e_motion.config import default_paths
 
-        mv = subprocess.Popen(["roslaunch", "ur5e_controller", "movement.launch", "driver:=legacy",
+        mv = subprocess.Popen(["roslaunch", "ur5e_controller", "movement.launch",
                                "closing_time_file:={log_dir}/{run_id}/gripper_closing_time.yaml"], env=dict(os.environ),
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         try:

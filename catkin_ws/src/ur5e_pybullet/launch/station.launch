@@ -19,7 +19,7 @@
   <arg name="physics_hz" default="240" doc="fixed physics step rate (Hz)"/>
   <arg name="render_process" default="true" doc="render camera frames in separate processes (on the other CPU core)"/>
   <arg name="seed" default="1" doc="random seed of the spawner and the camera noise"/>
-  <arg name="driver" default="legacy" doc="driver profile of the simulator: legacy (today's interfaces) or real (the contracts of ur_robot_driver and robotiq_2f_gripper_action_server: config/driver_real.yaml, docs/simulation.md 'Driver profiles')"/>
+  <arg name="driver" default="real" doc="driver profile of the simulator and the controller side: real (the contracts of ur_robot_driver and robotiq_2f_gripper_action_server: config/driver_real.yaml, docs/simulation.md 'Driver profiles') or legacy (the simulator's older interfaces: gripper_controller/gripper_cmd, finger joints on joint_states, no robot state)"/>
   <!-- belt -->
   <arg name="belt_shape" default="straight" doc="conveyor shape: straight or arc"/>
   <arg name="belt_length" default="2.0" doc="conveyor path length (m)"/>
