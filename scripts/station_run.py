@@ -63,6 +63,21 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
     if os.path.exists(pick_log):
         os.remove(pick_log)
     args["pick_log"] = pick_log
+    # the calibration the station starts from, copied: a recalibration during the run writes the
+    # copy, never the shipped files
+    import shutil
+
+    from ur5e_motion.share import share
+
+    cal_dir = os.path.join(os.path.abspath(out_dir), "calibration")
+    os.makedirs(cal_dir, exist_ok=True)
+    for name in ("camera_mount.yaml", "camera_mount_report.yaml", "camera_mount_report_data.npz", "wrist_camera.yaml",
+                 "wrist_camera_report.yaml", "wrist_camera_report_data.npz"):
+        src = share("ur5e_station_description", "calibration", name)
+        if os.path.exists(src):
+            shutil.copy2(src, os.path.join(cal_dir, name))
+    args.setdefault("camera_mount_file", os.path.join(cal_dir, "camera_mount.yaml"))
+    args.setdefault("camera_intrinsics_file", os.path.join(cal_dir, "wrist_camera.yaml"))
     say(f"station: {os.path.basename(scenario_path)}: belt {s['belt']['speed']} m/s {s['belt']['shape']}, "
         f"spacing {s['bottles']['spacing']} m, {duration:.0f} s of sim time; starting (headless) ...")
     with Station(args) as st:
@@ -71,12 +86,14 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         import tf2_ros
         import yaml
         from cv_bridge import CvBridge
+        from geometry_msgs.msg import TransformStamped
         from sensor_msgs.msg import CameraInfo, Image
         from std_srvs.srv import SetBool, Trigger
         from ur5e_station_msgs.msg import (
             BeltVelocity,
             BottleEvent,
             BottleStateArray,
+            CalibrationCheck,
             ControllerStatus,
             PickEvent,
             TrackedBottleArray,
@@ -170,6 +187,10 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         rospy.Subscriber("/controller/status", ControllerStatus, lambda m: status.__setitem__(0, m), queue_size=5)
         rospy.Subscriber("/ur5e/camera/image_raw", Image, on_image, queue_size=5, buff_size=2 ** 24)
         rospy.Subscriber("/controller/annotated_image", Image, on_annotated, queue_size=5, buff_size=2 ** 24)
+        checks, mount_truth = [], [None]
+        rospy.Subscriber("/controller/calibration_check", CalibrationCheck, lambda m: checks.append(m), queue_size=20)
+        rospy.Subscriber("/sim/camera_mount_truth", TransformStamped, lambda m: mount_truth.__setitem__(0, m),
+                         queue_size=2)
         set_speed = rospy.ServiceProxy("/sim/set_belt_speed", SetBeltSpeed)
         resume_after = s["pick"]["resume_after_stop"]
         operator = {"stopped_at": None, "resumes": 0}
@@ -261,6 +282,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
             time.sleep(0.05)
         rec.t_end = rospy.get_time()
         rec.wall_seconds = time.monotonic() - w_start
+        calibration = _calibration_report(s, checks, t_start, tfb, mount_truth[0], cv)
         time.sleep(0.5)
         rows = picklog.read(pick_log) if os.path.exists(pick_log) else []
         for q in picklog.pair_attempts(rows, running=True):  # picks still running at the end are left out
@@ -287,6 +309,20 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
     rep["scenario"] = os.path.relpath(scenario_path, ROOT) if scenario_path.startswith(ROOT) else scenario_path
     rep["scenario_values"] = s
     rep["driver"] = s["driver"]
+    if calibration:
+        rep["calibration"] = calibration
+        bumps = [e["t"] for e in s["faults"]["camera_bump"]]
+        if bumps:  # what happened to the picks around each bump (the pick log's times)
+            failed = [c["t"] for c in calibration["checks"] if not c["ok"]]
+            passed = [c["t"] for c in calibration["checks"] if c["ok"]]
+            for b, entry in zip(bumps, calibration.setdefault("bumps", [{} for _ in bumps])):
+                det = next((f for f in failed if f >= b), None)
+                ok_after = next((p for p in passed if det is not None and p > det), None)
+                sent = [(p.sent - t_start, p.success_reported) for p in rec.picks if p.sent is not None]
+                entry.update({"t": b, "detected_after_s": None if det is None else round(det - b, 2),
+                              "failed_picks_after_bump": sum(1 for t, ok in sent if t >= b and not ok),
+                              "picks_sent_on_the_bad_calibration": sum(1 for t, _ in sent if det is not None and det <= t
+                                                                       and (ok_after is None or t < ok_after))})
     if resume_after is not None:
         rep["operator_resumes"] = operator["resumes"]
     files = {"report": "report.json", "picks": "picks.json", "pick_log": "pick_log.csv", "summary": "summary.md",
@@ -302,3 +338,33 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         f.write(sr.markdown(rep, s, files))
     say(f"station: report in {out_dir} (launch log {launch_log})")
     return rep
+
+
+def _calibration_report(s, checks, t_start, tfb, truth, cv):
+    """The run's calibration checks and recalibrations, and the mount in use at the end against
+    the simulator's truth (the tooling side may read it)."""
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    if not checks and not s["calibration"]["recalibrate"]:
+        return None
+    out = {"checks": [{"t": round(m.header.stamp.to_sec() - t_start, 2), "trigger": m.trigger, "ok": m.ok,
+                       "verdict": m.verdict, "translation_mm": round(m.translation_mm, 3),
+                       "rotation_deg": round(m.rotation_deg, 4), "reproj_px": round(m.reproj_px, 3), "reason": m.reason}
+                      for m in checks],
+           "recalibrations": max((m.recalibrations for m in checks), default=0)}
+    try:
+        import rospy
+
+        calibrated = cv.transform_matrix(tfb.lookup_transform("tool0", "camera_optical_frame_calibrated", rospy.Time(0),
+                                                              rospy.Duration(2)))
+        nominal = cv.transform_matrix(tfb.lookup_transform("tool0", "camera_optical_frame", rospy.Time(0),
+                                                           rospy.Duration(2)))
+        if truth is not None:
+            off = cv.transform_matrix(truth)
+            E = np.linalg.inv(calibrated) @ (nominal @ off)
+            out["mount_error_mm"] = round(float(np.linalg.norm(E[:3, 3]) * 1000), 3)
+            out["mount_error_deg"] = round(float(np.degrees(np.linalg.norm(Rotation.from_matrix(E[:3, :3]).as_rotvec()))), 4)
+    except Exception as e:  # noqa: BLE001  (the report says what it could not compute)
+        out["mount_error"] = f"not computed: {e}"
+    return out

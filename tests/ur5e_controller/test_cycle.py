@@ -95,3 +95,25 @@ def test_the_states_are_the_status_messages_constants():
     from ur5e_station_msgs.msg import ControllerStatus
 
     assert {s.value for s in State} == {getattr(ControllerStatus, s.name) for s in State}
+
+
+def test_a_check_runs_before_picks_and_a_failed_one_stops_picking_until_one_passes():
+    c = PickCycle()
+    d = c.decide(sit(auto=True, check_due="start"), 0.0)
+    assert d.step == Step.CHECK and c.state == State.CHECKING
+    c.done(Step.CHECK, False, "calibration", "the camera moved", 1.0)
+    assert c.state == State.STOPPED and "calibration: the camera moved" in c.stop_reason
+    assert c.decide(sit(auto=True), 2.0).step == Step.WAIT, "no pick on a bad calibration"
+    assert "calibration check failed" in c.resume(2.5), "auto may resume only when a check passes"
+    assert c.decide(sit(recalibrate_due=True), 3.0).step == Step.RECALIBRATE and c.state == State.CALIBRATING
+    c.done(Step.RECALIBRATE, True, "", "", 4.0)
+    assert c.decide(sit(check_due="after recalibration"), 4.0).step == Step.CHECK
+    c.done(Step.CHECK, True, "", "calibration ok", 5.0)
+    assert c.resume(5.5) is None and c.decide(sit(auto=True), 6.0).step == Step.PICK
+
+
+def test_no_check_with_a_bottle_held_or_the_robot_stopped():
+    c = PickCycle()
+    assert c.decide(sit(auto=True, holding=True, check_due="periodic"), 0.0).step == Step.PLACE_HELD
+    c2 = PickCycle()
+    assert c2.decide(sit(auto=True, robot_stopped="protective stop", check_due="periodic"), 0.0).step == Step.WAIT

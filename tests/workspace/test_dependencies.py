@@ -245,6 +245,9 @@ def test_the_blocker_catches_a_forbidden_import_and_names_the_chain(tmp_path):
     assert len(failed) == 1 and "ur5e_pybullet" in failed[0] and "cell_b <- cell_a" in failed[0], failed
 
 
+TRUTH = r"ur5e_pybullet|import torch|sim/ground_truth|sim/bottle_events|sim/camera_mount_truth|BottleState|BottleEvent"
+
+
 def test_the_cell_side_sources_name_neither_the_simulator_nor_torch_nor_ground_truth():
     """The issue's grep: no 'ur5e_pybullet' and no 'import torch' in the cell side's non-test
     Python; and none of it names the simulator's ground truth (its topics, services, messages)."""
@@ -254,7 +257,7 @@ def test_the_cell_side_sources_name_neither_the_simulator_nor_torch_nor_ground_t
             continue
         for path in python_files(os.path.join(SRC, pkg), tests=False):
             for i, line in enumerate(open(path), 1):
-                if re.search(r"ur5e_pybullet|import torch|sim/ground_truth|sim/bottle_events|BottleState|BottleEvent", line):
+                if re.search(TRUTH, line):
                     hits.append(f"{os.path.relpath(path, SRC)}:{i}: {line.strip()}")
     assert not hits, "\n".join(hits)
 

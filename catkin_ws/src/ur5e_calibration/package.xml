@@ -16,6 +16,8 @@
   <exec_depend>ur5e_station_description</exec_depend>
   <exec_depend>ur5e_motion</exec_depend>
   <exec_depend>rospy</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>ur5e_station_msgs</exec_depend>
   <exec_depend>actionlib_msgs</exec_depend>
   <exec_depend>control_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

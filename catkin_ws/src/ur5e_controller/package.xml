@@ -12,6 +12,7 @@
   <license>BSD</license>
   <buildtool_depend>catkin</buildtool_depend>
   <exec_depend>ur5e_motion</exec_depend>
+  <exec_depend>ur5e_calibration</exec_depend>
   <exec_depend>ur5e_station_msgs</exec_depend>
   <exec_depend>control_msgs</exec_depend>
   <exec_depend>ur_dashboard_msgs</exec_depend>

@@ -10,6 +10,14 @@
   <arg name="gripper_action" default="$(eval 'gripper' if arg('driver') == 'real' else 'gripper_controller/gripper_cmd')" doc="the gripper's GripperCommand action (robotiq_2f_gripper_action_server: its gripper_name)"/>
   <arg name="gripper_min_effort" default="$(eval 30.0 if arg('driver') == 'real' else 0.0)" doc="N, the smallest max_effort the gripper driver accepts"/>
   <arg name="gripper_max_effort" default="$(eval 100.0 if arg('driver') == 'real' else 235.0)" doc="N, the largest max_effort the gripper driver accepts"/>
+  <arg name="camera_mount_file" default="$(find ur5e_station_description)/calibration/camera_mount.yaml" doc="the hand-eye calibration in use (its board_in_base is the check's reference; a recalibration writes it)"/>
+  <arg name="camera_intrinsics_file" default="$(find ur5e_station_description)/calibration/wrist_camera.yaml" doc="the intrinsic calibration in use (a recalibration of the lens writes it)"/>
+  <arg name="check_at_start" default="false" doc="check the calibration (the camera sees the ChArUco board from check poses) before the first pick"/>
+  <arg name="check_every_s" default="0" doc="sim s between calibration checks in auto mode (0: none)"/>
+  <arg name="check_every_picks" default="0" doc="picks between calibration checks in auto mode (0: none)"/>
+  <arg name="recalibrate_on_failure" default="false" doc="a failed check starts the recalibration by itself (else the operator calls controller/recalibrate)"/>
+  <arg name="resume_after_recalibration" default="false" doc="after such a recalibration passes its check, auto mode resumes if it was on"/>
+  <arg name="drift_monitor" default="true" doc="watch for a moved camera between checks (lips jumping, the belt's heading and centre line): check when it seems so"/>
   <arg name="detection_weights" default="" doc="the detector's ONNX weights (retrained on a cell's frames); empty: the shipped ones"/>
   <arg name="dry_run" default="false" doc="commissioning: the movement server plans and shows every goal (movement/planned_path), nothing moves"/>
   <arg name="velocity_scaling" default="0.0" doc="scale the arm's joint velocity and acceleration limits, (0, 1] (0.25: a slow first run on a cell); 0: motion.yaml's"/>
@@ -80,6 +88,14 @@
     <param name="require_robot_state" value="$(eval arg('driver') == 'real')"/>
     <param name="program_running_topic" value="$(arg robot_state_ns)/robot_program_running"/>
     <param name="safety_mode_topic" value="$(arg robot_state_ns)/safety_mode"/>
+    <param name="camera_mount_file" value="$(arg camera_mount_file)"/>
+    <param name="camera_intrinsics_file" value="$(arg camera_intrinsics_file)"/>
+    <param name="check_at_start" value="$(arg check_at_start)"/>
+    <param name="check_every_s" value="$(arg check_every_s)"/>
+    <param name="check_every_picks" value="$(arg check_every_picks)"/>
+    <param name="recalibrate_on_failure" value="$(arg recalibrate_on_failure)"/>
+    <param name="resume_after_recalibration" value="$(arg resume_after_recalibration)"/>
+    <param name="drift_monitor" value="$(arg drift_monitor)"/>
   </node>
   <node if="$(arg panel)" name="panel" pkg="ur5e_controller" type="panel_node" output="screen">
     <param name="x" value="$(arg panel_x)"/>

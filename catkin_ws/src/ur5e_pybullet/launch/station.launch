@@ -38,7 +38,8 @@
   <arg name="camera_height" default="480" doc="image height (px)"/>
   <arg name="camera_rate" default="15" doc="frame rate (Hz, sim time)"/>
   <arg name="calibrated" default="true" doc="use the station's camera calibration (ur5e_station_description/calibration): camera_info from it, images in its calibrated optical frame; false: the nominal camera"/>
-  <arg name="camera_info_url" default="$(eval 'package://ur5e_station_description/calibration/wrist_camera.yaml' if arg('calibrated') else 'package://wrist_camera_description/config/nominal_640x480.yaml')"
+  <arg name="camera_intrinsics_file" default="$(find ur5e_station_description)/calibration/wrist_camera.yaml" doc="the camera's intrinsic calibration (with calibrated:=true): camera_info from it; a recalibration writes it"/>
+  <arg name="camera_info_url" default="$(eval ('file://' + arg('camera_intrinsics_file')) if arg('calibrated') else 'package://wrist_camera_description/config/nominal_640x480.yaml')"
        doc="calibration the camera publishes as camera_info (file:// or package://)"/>
   <arg name="camera_mount_file" default="$(find ur5e_station_description)/calibration/camera_mount.yaml" doc="hand-eye calibration published as the camera's TF (with calibrated:=true)"/>
   <arg name="camera_frame" default="$(eval 'camera_optical_frame_calibrated' if arg('calibrated') else 'camera_optical_frame')" doc="frame_id of the images and camera_info"/>
@@ -61,6 +62,11 @@
   <arg name="pick_log" default="$(env HOME)/.ros/ur5e_station/pick_log.csv" doc="with picking: the controller's append-only CSV of every pick attempt and every bottle that passed"/>
   <arg name="detection_backend" default="onnx" doc="with picking: onnx or ultralytics (see ur5e_controller detection.launch)"/>
   <arg name="detection_refiner" default="default" doc="with picking: the detector's second stage: default, none, or a weights file"/>
+  <arg name="check_at_start" default="false" doc="with picking: check the calibration (the ChArUco board) before the first pick"/>
+  <arg name="check_every_s" default="0" doc="with picking: sim s between calibration checks in auto mode (0: none)"/>
+  <arg name="check_every_picks" default="0" doc="with picking: picks between calibration checks in auto mode (0: none)"/>
+  <arg name="recalibrate_on_failure" default="false" doc="with picking: a failed check recalibrates by itself, checks again and resumes auto mode (the simulated station; on a cell the operator decides)"/>
+  <arg name="drift_monitor" default="true" doc="with picking: watch for a moved camera between checks (lips jumping, the belt's heading and centre line) and check when it seems so"/>
   <arg name="detection_machine" default="" doc="with picking: a machine declared with &lt;machine&gt; to run the detector on; empty: this one"/>
 
   <param name="/use_sim_time" value="true"/>
@@ -136,6 +142,14 @@
     <arg name="home_joints" value="$(arg home_joints)"/>
     <arg name="follow_correction" value="$(arg follow_correction)"/>
     <arg name="pick_log" value="$(arg pick_log)"/>
+    <arg name="camera_mount_file" value="$(arg camera_mount_file)"/>
+    <arg name="camera_intrinsics_file" value="$(arg camera_intrinsics_file)"/>
+    <arg name="check_at_start" value="$(arg check_at_start)"/>
+    <arg name="check_every_s" value="$(arg check_every_s)"/>
+    <arg name="check_every_picks" value="$(arg check_every_picks)"/>
+    <arg name="recalibrate_on_failure" value="$(arg recalibrate_on_failure)"/>
+    <arg name="resume_after_recalibration" value="$(arg recalibrate_on_failure)"/>
+    <arg name="drift_monitor" value="$(arg drift_monitor)"/>
     <arg name="detection_backend" value="$(arg detection_backend)"/>
     <arg name="detection_refiner" value="$(arg detection_refiner)"/>
     <arg name="detection_machine" value="$(arg detection_machine)"/>

@@ -4,13 +4,16 @@
 #   idle:     nothing to do, or waiting (message says for what)
 #   picking / placing: a pick / place goal is running
 #   homing:   going back to the observation pose
-#   stopped:  the robot stopped or Stop was pressed: waits for the operator
+#   stopped:  the robot stopped, Stop was pressed or a calibration check failed: waits for the operator
+#   checking / calibrating: the calibration's health check / a recalibration is running
 string STARTING=starting
 string IDLE=idle
 string PICKING=picking
 string PLACING=placing
 string HOMING=homing
 string STOPPED=stopped
+string CHECKING=checking
+string CALIBRATING=calibrating
 Header header
 string mode                       # auto | manual
 string state                      # one of the constants above
@@ -24,3 +27,4 @@ bool robot_ok                     # the robot can move (program running, no prot
 string robot                      # "running", or why it cannot move or pick timed (speed scaling)
 float64 speed_scaling             # the UR driver's speed_scaling_factor (1: unknown or full speed)
 bool holding                      # the gripper holds something (the movement server's gripper state)
+string calibration                # the last calibration check's verdict and residuals ("" before the first)

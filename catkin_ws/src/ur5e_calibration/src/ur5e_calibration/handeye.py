@@ -85,10 +85,21 @@ class HandEyeResult:
     spread_deg: float
     per_method: Dict[str, Dict[str, float]] = field(default_factory=dict)
     per_view: Dict[str, Dict[str, float]] = field(default_factory=dict)
+    T_base_board: Optional[np.ndarray] = None   # (4, 4): where the board is, through the result (health check's reference)
 
 
 def _board_in_base(views: Sequence[BoardView], X: np.ndarray):
     return [v.T_base_flange @ X @ v.T_cam_board for v in views]
+
+
+def board_reference(views: Sequence[BoardView], X: np.ndarray) -> np.ndarray:
+    """The board's pose in the base through mount X (4, 4): the median position of the views'
+    and the rotation of the view closest to all the others (as _spread's median)."""
+    Ts = _board_in_base(views, X)
+    p = np.median(np.array([T[:3, 3] for T in Ts]), axis=0)
+    R = [T[:3, :3] for T in Ts]
+    best = min(range(len(R)), key=lambda i: np.median([rot_angle_deg(R[i].T @ Rj) for Rj in R]))
+    return T_from(R[best], p)
 
 
 def _spread(Ts: List[np.ndarray]) -> Tuple[float, float, np.ndarray, np.ndarray]:
@@ -204,13 +215,16 @@ def solve(views: Sequence[BoardView], K: Optional[np.ndarray] = None, D: Optiona
                                "from": name}
         if ref.rms_px <= ref.start_rms_px:
             name, X = f"{name}+reprojection", ref.T_flange_cam
+        else:
+            ref = None
     mm, deg, d, a = _spread(_board_in_base(views, X))
     pv = {v.name: {"board_offset_mm": float(di), "board_rot_deg": float(ai), "reproj_px": v.reproj_px}
           for v, di, ai in zip(views, d, a)}
     if ref is not None:
         for n_, e in ref.per_view_rms.items():
             pv[n_]["chain_reproj_px"] = e
-    return HandEyeResult(X, name, mm, deg, per, pv)
+    board = ref.T_base_board if ref is not None else board_reference(views, X)
+    return HandEyeResult(X, name, mm, deg, per, pv, board)
 
 
 def check(result: HandEyeResult, views: Sequence[BoardView], min_views: int = 10, max_spread_mm: float = 2.0,
@@ -249,6 +263,11 @@ def write_mount_yaml(path: str, result: HandEyeResult, parent: str, child: str, 
         "board_spread_mm": result.spread_mm,
         "board_spread_deg": result.spread_deg,
     }
+    if result.T_base_board is not None:  # the calibration health check's reference (health.py)
+        B = result.T_base_board
+        qb = Rotation.from_matrix(B[:3, :3]).as_quat()
+        data["board_in_base"] = {"frame": "base", "translation": {k: float(v) for k, v in zip("xyz", B[:3, 3])},
+                                 "rotation": {k: float(v) for k, v in zip("xyzw", qb)}}
     if extra:
         data.update(extra)
     atomic_yaml(path, data, header="# Hand-eye calibration of the wrist camera (ur5e_calibration); "

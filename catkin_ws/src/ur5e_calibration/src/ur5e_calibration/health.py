@@ -143,3 +143,53 @@ def check(views: Sequence[CheckView], T_flange_cam: np.ndarray, T_base_board: np
     else:
         verdict = "ok"
     return HealthResult(verdict == "ok", verdict, mm, deg, px, res, thresholds, seen_mount)
+
+
+# ---------------------------------------------------------------------------------- the reference
+def load_mount(path: str):
+    """(T_flange_cam (4, 4), T_base_board (4, 4) or None) from a hand-eye calibration yaml
+    (handeye.write_mount_yaml's). The board's reference is its `board_in_base`; a file written
+    before that key existed gets it from its report data (<name>_report_data.npz beside it, the
+    views the calibration was solved from) when `K`, `D` are given to `board_from_report`."""
+    import yaml
+    from scipy.spatial.transform import Rotation
+
+    with open(path) as f:
+        m = yaml.safe_load(f)
+
+    def pose(d):
+        T = np.eye(4)
+        r = d["rotation"]
+        T[:3, :3] = Rotation.from_quat([r["x"], r["y"], r["z"], r["w"]]).as_matrix()
+        t = d["translation"]
+        T[:3, 3] = [t["x"], t["y"], t["z"]]
+        return T
+
+    try:
+        X = pose(m)
+        B = pose(m["board_in_base"]) if isinstance(m.get("board_in_base"), dict) else None
+    except (KeyError, TypeError) as e:
+        raise ValueError(f"{path} is not a hand-eye calibration (translation, rotation): {e}") from e
+    return X, B
+
+
+def board_from_report(npz_path: str, K: np.ndarray, D: np.ndarray, T_flange_cam: np.ndarray) -> np.ndarray:
+    """The board's pose in the base (4, 4) through the mount, from a calibration's saved views
+    (object points, their pixels and the flange poses: routine_ros's report data)."""
+    import cv2
+
+    from .handeye import BoardView, T_from, board_reference
+
+    data = np.load(npz_path)
+    names = sorted({k.split("/")[0] for k in data.files})
+    views = []
+    for n in names:
+        obj, img = data[f"{n}/object_points"], data[f"{n}/image_points"]
+        if len(obj) < 6:
+            continue
+        ok, rv, tv = cv2.solvePnP(obj, img, np.asarray(K, float), np.asarray(D, float))
+        if ok:
+            views.append(BoardView(n, data[f"{n}/T_base_flange"], T_from(cv2.Rodrigues(rv)[0], tv), 0.0, len(obj)))
+    if len(views) < 3:
+        raise ValueError(f"{npz_path}: {len(views)} usable views, at least 3 needed for the board's reference")
+    return board_reference(views, T_flange_cam)

@@ -264,3 +264,24 @@ def atomic_yaml(path: str, data: dict, header: str = "") -> None:
             f.write(header)
         yaml.safe_dump(data, f, sort_keys=False)
     os.replace(tmp, path)
+
+
+def camera_info_from_yaml(path: str):
+    """A sensor_msgs/CameraInfo from a camera_calibration_parsers yaml (as camera_info_manager
+    loads it): what a camera driver's set_camera_info takes."""
+    from sensor_msgs.msg import CameraInfo
+
+    with open(path) as f:
+        d = yaml.safe_load(f)
+    try:
+        info = CameraInfo(width=int(d["image_width"]), height=int(d["image_height"]),
+                          distortion_model=d.get("distortion_model", "plumb_bob"),
+                          D=[float(v) for v in d["distortion_coefficients"]["data"]],
+                          K=[float(v) for v in d["camera_matrix"]["data"]])
+        info.R = [float(v) for v in d.get("rectification_matrix", {}).get("data", [1, 0, 0, 0, 1, 0, 0, 0, 1])]
+        P = d.get("projection_matrix", {}).get("data")
+        K = info.K
+        info.P = [float(v) for v in P] if P else [K[0], 0.0, K[2], 0.0, 0.0, K[4], K[5], 0.0, 0.0, 0.0, 1.0, 0.0]
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(f"{path}: not a camera_calibration_parsers yaml ({e})") from e
+    return info

@@ -54,6 +54,7 @@ from std_msgs.msg import Bool, ColorRGBA, Float64
 from std_srvs.srv import SetBool, SetBoolResponse, Trigger, TriggerResponse
 from ur5e_station_msgs.msg import (
     BeltVelocity,
+    CalibrationCheck,
     ControllerStatus,
     GripperState,
     LipDetections,
@@ -66,6 +67,7 @@ from ur5e_station_msgs.msg import (
 from ur5e_station_msgs.srv import PickTrack, PickTrackResponse
 from visualization_msgs.msg import Marker, MarkerArray
 
+from ur5e_calibration.check_ros import CalibrationChecker
 from ur5e_motion.config import MotionConfig, PlanningLimits, default_paths
 from ur5e_motion.follow import FollowConfig
 from ur5e_motion.kinematics import JOINT_NAMES, UR5eKinematics
@@ -77,6 +79,7 @@ from ur5e_motion.ros.params import PrivateParams
 
 from .controller import FollowCorrection, NoGoal, Perception, PickPlanner, at_pose, auto_goal
 from .cycle import PickCycle, Situation, State, Step
+from .drift import DriftConfig, DriftMonitor
 from .movement import RobotState
 from .picklog import PickLog
 from .tracking import CameraModel
@@ -115,6 +118,7 @@ class ControllerNode:
         self.planner = MotionPlanner(kin, limits, self.mcfg, T_world_base, checker=None)  # estimates only
         info_topic = p("camera_info_topic", "ur5e/camera/camera_info", str)
         self.info = rospy.wait_for_message(info_topic, CameraInfo, timeout=60)
+        self._info_latest = self.info
         self.camera_frame = p("camera_frame", "", str) or self.info.header.frame_id
         try:
             camera = CameraModel.from_camera_info(self.info.width, self.info.height, self.info.K, self.info.D,
@@ -125,10 +129,9 @@ class ControllerNode:
         self.tcfg = tcfg.load(p("tracking_config", "", str) or None)  # tracking.yaml (it has nulls: no rosparam)
         self.perception = Perception(camera, self.tcfg, self.frame)
         # the camera's pose at the observation pose (home), where frames are used
-        kin_tool0 = UR5eKinematics.from_yaml(kin_file)
-        T_tool0_cam = cv.transform_matrix(self.tf.lookup_transform(p("flange_frame", "tool0", str), self.camera_frame,
-                                                                   rospy.Time(0), rospy.Duration(30)))
-        self.T_home_cam = kin_tool0.fk(self.mcfg.home_joints) @ T_tool0_cam
+        self.kin_tool0 = kin_tool0 = UR5eKinematics.from_yaml(kin_file)
+        self.flange_frame = p("flange_frame", "tool0", str)
+        self._camera_pose_at_home()
         wait = rospy.Duration(60)
         movement = p("movement_action", "movement", str)
         self.move = SimpleActionClient(movement, MovementAction)
@@ -207,10 +210,62 @@ class ControllerNode:
         rospy.Service("~stop", Trigger, self._srv_stop)
         rospy.Service("~go_home", Trigger, self._srv_go_home)
         self._home_request = False
+        # the calibration's health check, recalibration on demand, and the drift monitor between checks
+        self.checker = CalibrationChecker(p, self.tf, self.frame_after, lambda: self._info_latest, kin_tool0, limits,
+                                          self.mcfg.home_joints, self.camera_frame, self.frame, self.flange_frame)
+        self.drift = DriftMonitor(DriftConfig(p("drift_step_mm", 4.0, float), heading_deg=p("drift_heading_deg", 1.0, float),
+                                              lateral_mm=p("drift_lateral_mm", 8.0, float)))
+        self.drift_on = p("drift_monitor", True, bool)
+        self.check_every_s = p("check_every_s", 0.0, float)       # sim s between periodic checks in auto mode (0: none)
+        self.check_every_picks = p("check_every_picks", 0, int)   # picks between periodic checks (0: none)
+        self.recalibrate_on_failure = p("recalibrate_on_failure", False, bool)
+        self.resume_after_recalibration = p("resume_after_recalibration", False, bool)
+        self._check_due: Optional[str] = "start" if p("check_at_start", False, bool) else None
+        self._recalibrate_due = False
+        self._recal_verdict = "handeye"
+        self._resume_auto_after_check = False
+        self._check_done = threading.Event()
+        self._last_check_time, self._picks_since_check = rospy.get_time(), 0
+        self.checks = self.recalibrations = 0
+        self.calibration_text = ""
+        self.pub_check = rospy.Publisher("~calibration_check", CalibrationCheck, queue_size=5, latch=True)
+        rospy.Subscriber(info_topic, CameraInfo, self._on_info, queue_size=2)
+        rospy.Service("~check_calibration", Trigger, self._srv_check)
+        rospy.Service("~recalibrate", Trigger, self._srv_recalibrate)
         threading.Thread(target=self._worker, daemon=True, name="picker").start()
         self._publish_status()
         rospy.loginfo("controller: %s mode, strategy %s, tracking in %s, camera frame %s (%s), gripper closing time "
                       "%.3f s", self.mode, self.strategy, self.frame, self.camera_frame, camera.model, closing)
+
+    def _camera_pose_at_home(self):
+        """The camera's pose at the observation pose (where frames are used), from the mount in TF."""
+        T_tool0_cam = cv.transform_matrix(self.tf.lookup_transform(self.flange_frame, self.camera_frame,
+                                                                   rospy.Time(0), rospy.Duration(30)))
+        self.T_home_cam = self.kin_tool0.fk(self.mcfg.home_joints) @ T_tool0_cam
+
+    def _on_info(self, m: CameraInfo):
+        self._info_latest = m
+        if tuple(m.K) != tuple(self.info.K) or tuple(m.D) != tuple(self.info.D):
+            try:  # new intrinsics (a recalibration): the camera model and the tracks start again
+                camera = CameraModel.from_camera_info(m.width, m.height, m.K, m.D, m.distortion_model)
+            except ValueError as e:
+                rospy.logwarn_throttle(10, "controller: a new camera_info cannot be used (kept the old): %s", e)
+                return
+            with self._lock:
+                self.info = m
+                self.perception = Perception(camera, self.tcfg, self.frame)
+            rospy.loginfo("controller: new camera intrinsics (fx %.1f): tracking starts again", m.K[0])
+
+    def frame_after(self, t: float, timeout: float = 20.0):
+        """The first camera image stamped at or after sim time t (None after `timeout` s of wall time)."""
+        w0 = time.time()
+        while time.time() - w0 < timeout and not rospy.is_shutdown():
+            with self._lock:
+                for stamp, m in self._images.items():
+                    if stamp >= t:
+                        return m
+            time.sleep(0.01)
+        return None
 
     @property
     def state(self) -> str:
@@ -289,6 +344,7 @@ class ControllerNode:
 
     def _on_detections(self, d: LipDetections):
         t0 = time.perf_counter()
+        why = None
         stamp = d.header.stamp.to_sec() + self.stamp_offset  # when the frame was exposed (~camera_stamp_offset)
         why = self._bad_detections(d, stamp)
         if why:
@@ -320,6 +376,15 @@ class ControllerNode:
             changes = self.perception.belt_changes
             tracks = self.perception.update(stamp, pixels, T)
             gone = [t for t in self.perception.gone if t.id not in self._done]
+            if self.drift_on and self.cycle.state not in (State.CHECKING, State.CALIBRATING):
+                b = self.perception.belt
+                rec = self.perception.camera.reconstruct(pixels, T, self.perception.lip_z)
+                why = self.drift.update(stamp, rec.valid_points(), b.velocity if b is not None else None,
+                                        self.perception.ready)
+        if self.drift_on and why and self._check_due is None:
+            rospy.logwarn("controller: drift monitor: %s: checking the calibration", why)
+            self._check_due = f"drift: {why}"
+            self._event("note", None, False, "calibration", f"drift monitor: {why}")
             if self.perception.belt_changes > changes:
                 rospy.logwarn("controller: the belt's motion changed while the camera was away (now %.3f m/s from "
                               "%.1f s of fresh tracks): picking waits until the estimate settles",
@@ -470,9 +535,15 @@ class ControllerNode:
             g = self._gripper
             request = self._request
         robot_known = running is not None or not self.robot.required
+        now = rospy.get_time()
+        if self._check_due is None and self.mode == "auto" and self.cycle.state == State.IDLE and (
+                (self.check_every_s > 0 and now - self._last_check_time >= self.check_every_s)
+                or (self.check_every_picks > 0 and self._picks_since_check >= self.check_every_picks)):
+            self._check_due = "periodic"
         return Situation(holding=self.holding(), at_home=self.at_home(), robot_stopped=stopped if robot_known else None,
                          robot_known=robot_known, timed_blocked=timed, auto=self.mode == "auto" or self._home_request,
-                         request=request, gripper_known=g is not None)
+                         request=request, gripper_known=g is not None, check_due=self._check_due,
+                         recalibrate_due=self._recalibrate_due)
 
     def _worker(self):
         next_param, last = 0.0, None
@@ -517,6 +588,12 @@ class ControllerNode:
             self._event("note", None, ok, cause, f"placed a bottle held {when}" if ok else
                         f"could not place the bottle held {when}: {res.reason if res else 'no result'}")
             self.cycle.done(Step.PLACE_HELD, ok, cause, res.reason if res is not None else "no result", rospy.get_time())
+            return
+        if d.step == Step.CHECK:
+            self._run_check()
+            return
+        if d.step == Step.RECALIBRATE:
+            self._run_recalibration()
             return
         if d.step == Step.GO_HOME:
             self.message = d.reason
@@ -573,7 +650,99 @@ class ControllerNode:
                 self._busy_spans[-1][1] = rospy.get_time()
             self.target, self.progress = 0, 0
             self.cycle.done(Step.PICK, ok or cause not in ("robot",), cause, why, rospy.get_time())
+            self._picks_since_check += 1
             self._publish_status()
+
+    # ================================================================ calibration
+    def _run_check(self):
+        trigger, self._check_due = self._check_due or "service", None
+        self.message = f"checking the calibration ({trigger[:60]})"
+        self._publish_status()
+        try:
+            res = self.checker.check(self.joints())
+            ok, reason, verdict = res.ok, res.reason, res.verdict
+        except Exception as e:  # noqa: BLE001  (a check that cannot run is a failed one, said so)
+            res, ok, verdict = None, False, "error"
+            reason = f"the check could not run: {type(e).__name__}: {e}"
+        now = rospy.get_time()
+        self.checks += 1
+        self._last_check_time, self._picks_since_check = now, 0
+        m = CalibrationCheck(ok=ok, verdict=verdict, trigger=trigger[:200], reason=reason, checks=self.checks,
+                             recalibrations=self.recalibrations)
+        if res is not None:
+            m.translation_mm, m.rotation_deg, m.reproj_px = res.translation_mm, res.rotation_deg, res.reproj_px
+            m.views = len(res.views)
+        m.header.stamp = rospy.Time.now()
+        self.pub_check.publish(m)
+        self.calibration_text = (f"{verdict}: {m.translation_mm:.2f} mm, {m.rotation_deg:.3f} deg, {m.reproj_px:.2f} px"
+                                 if res is not None else verdict)
+        (rospy.loginfo if ok else rospy.logwarn)("controller: calibration check (%s): %s", trigger, reason)
+        self._event("note", None, ok, "" if ok else "calibration", f"calibration check ({trigger}): {reason}")
+        was_auto = self.mode == "auto"
+        self.cycle.done(Step.CHECK, ok, "calibration", reason, now)
+        if ok:
+            self.drift.reset()
+            if self._resume_auto_after_check:
+                self._resume_auto_after_check = False
+                self.mode = "auto"
+                rospy.loginfo("controller: the calibration passes again: auto mode resumes")
+        else:
+            self.mode = "manual"
+            if self.recalibrate_on_failure and verdict in ("handeye", "intrinsics"):
+                self._recalibrate_due, self._recal_verdict = True, verdict
+                self._resume_auto_after_check = self.resume_after_recalibration and (was_auto or
+                                                                                   self._resume_auto_after_check)
+        self.message = reason
+        self._check_done.set()
+
+    def _run_recalibration(self):
+        self._recalibrate_due = False
+        self.message = "recalibrating the camera (the arm moves through the calibration views)"
+        self._publish_status()
+        try:
+            ok, msg = self.checker.recalibrate(self._recal_verdict)
+        except Exception as e:  # noqa: BLE001
+            ok, msg = False, f"the recalibration could not run: {type(e).__name__}: {e}"
+        now = rospy.get_time()
+        if ok:
+            self.recalibrations += 1
+            try:  # the new mount (republished by camera_mount_publisher): the camera's pose at home again
+                time.sleep(0.5)
+                self._camera_pose_at_home()
+            except tf2_ros.TransformException as e:
+                ok, msg = False, f"recalibrated, but the new mount is not in TF: {e}"
+            with self._lock:  # tracks made through the old calibration do not continue
+                self.perception = Perception(self.perception.camera, self.tcfg, self.frame)
+            self.drift.reset()
+            self._check_due = "after recalibration"
+        (rospy.loginfo if ok else rospy.logwarn)("controller: recalibration: %s", msg)
+        self._event("note", None, ok, "" if ok else "calibration", f"recalibration: {msg}")
+        self.cycle.done(Step.RECALIBRATE, ok, "calibration", msg, now)
+        self.message = msg
+        if not ok:
+            self._check_done.set()
+
+    def _srv_check(self, _req):
+        if self.robot_status()[0]:
+            return TriggerResponse(success=False, message=f"robot: {self.robot_status()[0]}")
+        self._check_done.clear()
+        self._check_due = "service"
+        if not self._check_done.wait(600):
+            return TriggerResponse(success=False, message="the check did not run within 600 s")
+        last = self.checker.last
+        return TriggerResponse(success=bool(last and last.ok), message=last.reason if last else self.message)
+
+    def _srv_recalibrate(self, _req):
+        if self.robot_status()[0]:
+            return TriggerResponse(success=False, message=f"robot: {self.robot_status()[0]}")
+        self._check_done.clear()
+        last = self.checker.last
+        self._recal_verdict = last.verdict if last is not None and last.verdict == "intrinsics" else "handeye"
+        self._recalibrate_due = True
+        if not self._check_done.wait(1800):  # the recalibration, then its check
+            return TriggerResponse(success=False, message="the recalibration did not end within 1800 s")
+        last = self.checker.last
+        return TriggerResponse(success=bool(last and last.ok), message=last.reason if last else self.message)
 
     def _event(self, kind, goal, success=False, cause="", reason="", **extra):
         e = PickEvent(attempt=self.attempts, track_id=self.target, event=kind, success=success, cause=cause, reason=reason)
@@ -690,7 +859,8 @@ class ControllerNode:
         s = ControllerStatus(mode=self.mode, state=self.state, target_id=self.target, progress=int(self.progress),
                              message=self.message, attempts=self.attempts, successes=self.successes,
                              strategy=self.strategy, robot_ok=stopped is None, robot=stopped or timed or "running",
-                             speed_scaling=scaling, holding=bool(self.holding()))
+                             speed_scaling=scaling, holding=bool(self.holding()),
+                             calibration=getattr(self, "calibration_text", ""))
         s.header.stamp = rospy.Time.now()
         self.pub_status.publish(s)
 

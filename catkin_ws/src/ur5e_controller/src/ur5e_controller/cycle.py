@@ -19,6 +19,11 @@ Rules (what a commissioning engineer expects of a cell):
   and turn auto mode off: nothing moves until the operator resumes (auto on, a pick request).
 - A pick timed to a moving bottle waits while the robot runs slower than planned (the pendant's
   speed slider): the movement server would refuse it.
+- The calibration's health check (CHECK) runs when one is due (at start, asked for, periodic, or
+  the drift monitor's alarm), before any pick and never with a bottle held. A failed check stops
+  the cycle (the calibration no longer describes the camera: no pick on it); only a passing check
+  lets it resume. A recalibration (RECALIBRATE, asked for, or due after a failed check when the
+  station recalibrates by itself) is followed by a check.
 """
 from __future__ import annotations
 
@@ -35,6 +40,8 @@ class State(str, enum.Enum):
     PICKING = "picking"    # a pick goal is running
     PLACING = "placing"    # a place goal is running (after a pick, or a bottle found held)
     HOMING = "homing"      # going back to the observation pose
+    CHECKING = "checking"  # the calibration's health check is running
+    CALIBRATING = "calibrating"  # a recalibration is running
     STOPPED = "stopped"    # the robot stopped, or the operator pressed Stop: waits for the operator
 
 
@@ -43,6 +50,8 @@ class Step(str, enum.Enum):
     PLACE_HELD = "place_held"
     GO_HOME = "go_home"
     PICK = "pick"
+    CHECK = "check"
+    RECALIBRATE = "recalibrate"
 
 
 @dataclass
@@ -62,6 +71,8 @@ class Situation:
     auto: bool = False
     request: Optional[int] = None
     gripper_known: bool = True
+    check_due: Optional[str] = None     # why a calibration check is due (None: none)
+    recalibrate_due: bool = False
 
 
 @dataclass
@@ -80,6 +91,7 @@ class PickCycle:
         self.since = 0.0           # clock time of the last state change
         self.stops = 0
         self.started = False       # the first decision with the robot's and gripper's states known is made
+        self.calibration_bad = False  # the last check failed: only a passing one lets the cycle resume
 
     def _set(self, state: State, now: float):
         if state != self.state:
@@ -87,7 +99,17 @@ class PickCycle:
 
     # ---------------------------------------------------------------- decisions
     def decide(self, s: Situation, now: float) -> Decision:
-        """The next step. Leaves the state as the step begins it (PLACING, HOMING, PICKING)."""
+        """The next step. Leaves the state as the step begins it (PLACING, HOMING, PICKING,
+        CHECKING, CALIBRATING)."""
+        calibration = s.recalibrate_due or s.check_due
+        if calibration and s.robot_known and s.gripper_known and not s.robot_stopped and s.holding is False:
+            # asked for (or due after a failed check): it runs even while stopped, never with a bottle held
+            if s.recalibrate_due:
+                self._set(State.CALIBRATING, now)
+                return Decision(Step.RECALIBRATE, "recalibrating the camera")
+            if self.state != State.STOPPED or self.calibration_bad or s.check_due in ("service", "after recalibration"):
+                self._set(State.CHECKING, now)
+                return Decision(Step.CHECK, f"checking the calibration ({s.check_due})")
         if self.state == State.STOPPED:
             return Decision(Step.WAIT, self.stop_reason)
         if not s.robot_known or not s.gripper_known:
@@ -128,6 +150,20 @@ class PickCycle:
     def done(self, step: Step, ok: bool, cause: str, reason: str, now: float):
         """How a step ended. A step that ended for the robot's sake, a failed return home or a
         failed place of a held bottle stop the cycle (nothing moves by itself after them)."""
+        if step == Step.CHECK:
+            self.calibration_bad = not ok
+            if ok:
+                self._set(State.IDLE, now)
+                self.stop_reason = ""
+            else:
+                self.stop(f"calibration: {reason}", now)
+            return
+        if step == Step.RECALIBRATE:
+            if ok:
+                self._set(State.IDLE, now)   # the check that follows decides whether picking may resume
+            else:
+                self.stop(f"recalibration failed: {reason}", now)
+            return
         if self.state == State.STOPPED:
             return
         if not ok and (cause == "robot" or step in (Step.GO_HOME, Step.PLACE_HELD)):
@@ -153,6 +189,9 @@ class PickCycle:
         not (the robot is still stopped)."""
         if robot_stopped:
             return f"robot: {robot_stopped}"
+        if self.calibration_bad:
+            return ("the last calibration check failed: recalibrate (controller/recalibrate) or check again "
+                    "(controller/check_calibration); picking resumes only when a check passes")
         if self.state == State.STOPPED:
             self._set(State.IDLE, now)
             self.stop_reason = ""

@@ -68,6 +68,7 @@ from std_msgs.msg import Bool, ColorRGBA, Float64
 from std_srvs.srv import Trigger, TriggerResponse
 from ur5e_station_msgs.msg import GripperState as GripperStateMsg
 from ur5e_station_msgs.msg import MovementAction, MovementFeedback, MovementGoal, MovementResult
+from ur5e_station_msgs.srv import MoveToJoints, MoveToJointsResponse
 from visualization_msgs.msg import Marker
 
 from ur5e_motion.collision import CollisionChecker
@@ -237,6 +238,7 @@ class MovementServer:
         self._wake = threading.Event()
         self.server = _ActionServer("movement", MovementAction, self._goal_cb, self._cancel_cb, auto_start=False)
         rospy.Service("~go_home", Trigger, self._srv_home)
+        rospy.Service("~move_to_joints", MoveToJoints, self._srv_move_to_joints)
         threading.Thread(target=self._executor, daemon=True, name="movement_executor").start()
         self.server.start()
         rospy.loginfo("movement: ready (planning frame %s, home %s, gripper %s)", self.plan_frame,
@@ -500,7 +502,7 @@ class MovementServer:
             return self._reject(gh, f"the gripper holds something (gap {1000 * (self.gap() or 0):.1f} mm): place it first")
         with self._lock:
             if self._homing:
-                return self._reject(gh, "busy: going home (~go_home)")
+                return self._reject(gh, "busy: a joint-space move (~go_home, ~move_to_joints) is running")
         try:
             self.tf.lookup_transform(self.plan_frame, g.frame_id, rospy.Time(0), rospy.Duration(0.5))
         except (tf2_ros.TransformException, ValueError) as e:  # ValueError: a NUL in the frame id
@@ -872,34 +874,51 @@ class MovementServer:
                     self._grip_goal_id = None
 
     def _srv_home(self, _req):
+        ok, msg, _ = self._move_joints(self.cfg.home_joints, "go home")
+        return TriggerResponse(success=ok, message="home" if ok else msg)
+
+    def _srv_move_to_joints(self, req):
+        q = np.asarray(req.joints, float)
+        if q.shape != (6,) or not np.all(np.isfinite(q)):
+            return MoveToJointsResponse(success=False, message=f"6 finite joint positions needed, got {list(req.joints)}")
+        if np.any(q < self.limits.lower - 1e-9) or np.any(q > self.limits.upper + 1e-9):
+            return MoveToJointsResponse(success=False, message="joints outside the planning limits")
+        ok, msg, dur = self._move_joints(q, (req.name or "move to joints")[:60])
+        return MoveToJointsResponse(success=ok, message=msg, duration=dur)
+
+    def _move_joints(self, q1, what: str):
+        """A collision-checked joint-space move outside any goal: (ok, message, planned s)."""
         why = self.robot_stopped()
         if why:
-            return TriggerResponse(success=False, message=f"robot: {why}")
+            return False, f"robot: {why}", 0.0
         with self._lock:
             busy = self._active is not None or self._pending is not None or self._homing
             if not busy:
                 self._homing = True
         if busy:
-            return TriggerResponse(success=False, message="busy with a movement goal")
+            return False, "busy with a movement goal", 0.0
         try:
-            why = "the arm did not reach home"
+            why, dur = f"the arm did not reach the {what}'s pose", 0.0
             for _ in range(2):  # once more if the arm controller refused the start (the arm still moving)
                 try:
-                    tr = self.planner.plan_home(self.settled_joints(), gap=self.gap())
-                    self._show_path(tr, "go home")
+                    tr = self.planner.move_joints(self.settled_joints(), np.asarray(q1, float), what, self.gap())
+                    dur = tr.duration
+                    self._show_path(tr, what)
                     if self.dry_run:
-                        return TriggerResponse(success=False, message=f"dry run: the way home was planned "
-                                                                      f"({tr.duration:.2f} s) and not executed")
+                        return False, f"dry run: the {what} was planned ({tr.duration:.2f} s) and not executed", dur
                     self.arm.send_goal_and_wait(FollowJointTrajectoryGoal(trajectory=cv.trajectory_msg(tr, self.joint_names)),
                                                 rospy.Duration(tr.duration / max(self.robot.scaling, 0.05) + 10.0))
                 except (PlanningError, MotionError, Aborted) as e:
-                    return TriggerResponse(success=False, message=str(e))
+                    return False, str(e), dur
                 if self.arm.get_state() == GoalStatus.SUCCEEDED:
-                    return TriggerResponse(success=True, message="home")
+                    return True, f"{what}: done", dur
                 r = self.arm.get_result()
-                why = f"the arm did not reach home ({r.error_string if r is not None and r.error_string else 'no reason'})"
-                rospy.logwarn("movement: go home: %s", why)
-            return TriggerResponse(success=False, message=why)
+                why = (f"{what}: the arm controller ended the motion ({GoalStatus.to_string(self.arm.get_state())}"
+                       f"{': ' + r.error_string if r is not None and r.error_string else ''})")
+                rospy.logwarn("movement: %s", why)
+                if self.robot_stopped():
+                    break
+            return False, why, dur
         finally:
             with self._lock:
                 self._homing = False

@@ -12,6 +12,8 @@ Offers (names relative to the node's namespace):
   sim/ground_truth            ur5e_station_msgs/BottleStateArray   } evaluation and tests only:
   sim/bottle_events           ur5e_station_msgs/BottleEvent        } the controller side never
   sim/bottle_markers          visualization_msgs/MarkerArray       } subscribes to these
+  sim/camera_mount_truth      geometry_msgs/TransformStamped       } (the true camera, latched)
+  ur5e/camera/set_camera_info sensor_msgs/SetCameraInfo: a new calibration for camera_info
   sim/spawn_bottle, sim/delete_bottle, sim/set_belt_speed   world services
   sim/inject_fault            ur5e_station_msgs/InjectFault: schedule a fault of the plant or a
                               sensor at a sim time (ur5e_pybullet.faults); ~faults_file loads a
@@ -64,8 +66,10 @@ from control_msgs.msg import (
     GripperCommandResult,
 )
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TransformStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
+from sensor_msgs.srv import SetCameraInfo, SetCameraInfoResponse
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger, TriggerResponse
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -248,6 +252,9 @@ class SimBridge:
         self.pub_events = rospy.Publisher("sim/bottle_events", BottleEvent, queue_size=100)
         self.pub_markers = rospy.Publisher("sim/bottle_markers", MarkerArray, queue_size=2)
         self.pub_diag = rospy.Publisher("diagnostics", DiagnosticArray, queue_size=5)
+        # ground truth (evaluation and tests only): the true camera in the URDF's nominal optical frame
+        self.pub_mount_truth = rospy.Publisher("sim/camera_mount_truth", TransformStamped, queue_size=2, latch=True)
+        self._mount_published = None
         self._render_ms = []      # every frame's render time (ms), for percentiles
         self._step_s = 0.0        # wall time spent in physics steps
         self._frames = 0
@@ -256,6 +263,9 @@ class SimBridge:
         rospy.Service("sim/delete_bottle", DeleteBottle, self._srv_delete)
         rospy.Service("sim/set_belt_speed", SetBeltSpeed, self._srv_belt)
         rospy.Service("sim/inject_fault", InjectFault, self._srv_fault)
+        # camera_info_manager's service, as a camera driver offers it: a new calibration published
+        # from now on (a recalibration on the station; the true camera does not change)
+        rospy.Service("ur5e/camera/set_camera_info", SetCameraInfo, self._srv_set_camera_info)
         for f in faults:
             rospy.loginfo("sim: scheduled from %s: %s", faults_file, f.describe())
         # actions
@@ -683,6 +693,22 @@ class SimBridge:
         rospy.loginfo("sim: belt speed set to %.3f m/s", req.speed)
         return SetBeltSpeedResponse(success=True, message=f"belt ramping to {req.speed:.3f} m/s")
 
+    def _srv_set_camera_info(self, req):
+        c = req.camera_info
+        try:
+            if (c.width, c.height) != (self.claimed.width, self.claimed.height):
+                raise ValueError(f"a {c.width}x{c.height} calibration for a {self.claimed.width}x{self.claimed.height} camera")
+            K = list(c.K)
+            if not all(math.isfinite(v) for v in list(K) + list(c.D)) or K[0] <= 0 or K[4] <= 0:
+                raise ValueError("K and D must be finite, fx and fy positive")
+            new = CameraIntrinsics(c.width, c.height, K[0], K[4], K[2], K[5], list(c.D))
+        except (ValueError, IndexError, TypeError) as e:
+            rospy.logwarn("sim: set_camera_info refused: %s", e)
+            return SetCameraInfoResponse(success=False, status_message=str(e))
+        self.claimed = new
+        rospy.loginfo("sim: camera_info replaced (fx %.1f fy %.1f cx %.1f cy %.1f)", new.fx, new.fy, new.cx, new.cy)
+        return SetCameraInfoResponse(success=True, status_message="camera_info updated")
+
     def _srv_fault(self, req):
         try:
             f = make_fault(req.kind, req.start, req.duration, params_from_yaml(req.params_yaml))
@@ -706,7 +732,20 @@ class SimBridge:
         e.position.x, e.position.y, e.position.z = b.last_pose[0]
         self.pub_events.publish(e)
 
+    def _publish_mount_truth(self):
+        xyz, q = self.sim.camera_mount
+        if (xyz, q) == self._mount_published:
+            return
+        self._mount_published = (xyz, q)
+        t = TransformStamped()
+        t.header.stamp = cv.stamp(self.sim.t)
+        t.header.frame_id, t.child_frame_id = "camera_optical_frame", "camera_optical_frame_true"
+        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = xyz
+        t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = q
+        self.pub_mount_truth.publish(t)
+
     def _publish_ground_truth(self):
+        self._publish_mount_truth()
         msg = BottleStateArray()
         msg.header.stamp = cv.stamp(self.sim.t)
         msg.header.frame_id = "world"

@@ -25,6 +25,13 @@
       protective_stop: []    # [{t}] (driver real): the robot protective-stops
       program_stop: []       # [{t}] (driver real): the robot program (External Control) stops
       speed_slider: []       # [{t, duration, fraction}] (driver real): the pendant's speed slider
+      camera_bump: []        # [{t, rpy_deg: [r, p, y], xyz_mm: [x, y, z]}]: the camera knocked on its mount
+    calibration:             # the calibration's health check (ur5e_calibration health.py)
+      check_at_start: false  # check before the first pick
+      check_every_s: 0       # sim s between checks in auto mode (0: none)
+      check_every_picks: 0   # picks between checks (0: none)
+      recalibrate: false     # a failed check recalibrates by itself, checks again and resumes
+      drift_monitor: true    # check when the lips, the belt's heading or centre line say the camera moved
 
 Every key is optional (the defaults above) and every unknown key is an error, named with where
 it is; values are checked for type and range. `to_launch_args()` gives the arguments of the
@@ -52,7 +59,9 @@ DEFAULTS: Dict[str, Any] = {
     "pick": {"mode": "auto", "strategy": "wait", "horizon": 0.0, "home_joints": None, "follow_correction": False,
              "resume_after_stop": None},
     "faults": {"camera_dropout": [], "camera_latency": [], "gripper_slow": [], "lighting": [], "nudge": [],
-               "kill_detector": [], "protective_stop": [], "program_stop": [], "speed_slider": []},
+               "kill_detector": [], "protective_stop": [], "program_stop": [], "speed_slider": [], "camera_bump": []},
+    "calibration": {"check_at_start": False, "check_every_s": 0.0, "check_every_picks": 0, "recalibrate": False,
+                    "drift_monitor": True},
 }
 
 # each fault kind's keys besides t and duration: (lo, hi, default; None: required)
@@ -65,6 +74,7 @@ FAULT_PARAMS: Dict[str, Dict[str, tuple]] = {
     "protective_stop": {},
     "program_stop": {},
     "speed_slider": {"fraction": (0.0, 1.0, None)},
+    "camera_bump": {},
 }
 DRIVERS = ("real", "legacy")
 ROBOT_FAULTS = ("protective_stop", "program_stop", "speed_slider")   # the real-driver profile's only
@@ -158,6 +168,12 @@ def validate(raw: dict) -> dict:
             raise ScenarioError(f"'pick.resume_after_stop' must be null or 0-3600 s, got {r!r}")
         s["pick"]["resume_after_stop"] = float(r)
     _faults(s["faults"])
+    cal = s["calibration"]
+    for k in ("check_at_start", "recalibrate", "drift_monitor"):
+        if not isinstance(cal[k], bool):
+            raise ScenarioError(f"'calibration.{k}' must be true or false, got {cal[k]!r}")
+    _num(s, "calibration.check_every_s", 0.0, 86400.0)
+    _num(s, "calibration.check_every_picks", 0, 10000, integer=True)
     if s["driver"] == "legacy" and any(s["faults"][k] for k in ROBOT_FAULTS):
         raise ScenarioError(f"faults {', '.join(k for k in ROBOT_FAULTS if s['faults'][k])} need 'driver: real' "
                             "(the legacy profile has no robot state)")
@@ -177,7 +193,8 @@ def _fnum(e: dict, key: str, where: str, lo: float, hi: float) -> float:
     return float(v)
 
 
-_FAULT_OTHER = {"camera_latency": ("distribution",), "lighting": ("direction", "color")}   # not numbers
+_FAULT_OTHER = {"camera_latency": ("distribution",), "lighting": ("direction", "color"),
+                "camera_bump": ("rpy_deg", "xyz_mm")}   # not numbers
 
 
 def _vec3(e: dict, key: str, where: str, lo: float, hi: float) -> List[float]:
@@ -221,6 +238,13 @@ def _fault_entry(kind: str, e: Any, where: str) -> dict:
             c["color"] = _vec3(e, "color", where, 0.0, 1.0)
         if len(c) == 2:
             raise ScenarioError(f"'{where}' needs at least one of ambient, diffuse, specular, direction, color")
+    if kind == "camera_bump":
+        for k, lim in (("rpy_deg", 20.0), ("xyz_mm", 50.0)):
+            c[k] = _vec3(e, k, where, -lim, lim) if k in e else [0.0, 0.0, 0.0]
+        if max(map(abs, c["rpy_deg"] + c["xyz_mm"])) < 1e-6:
+            raise ScenarioError(f"'{where}' needs rpy_deg and/or xyz_mm (how the camera moved)")
+        if c["duration"]:
+            raise ScenarioError(f"'{where}.duration' must be 0: a knocked camera stays where it went")
     if kind == "nudge" and abs(c["dy"]) < 1e-3:
         raise ScenarioError(f"'{where}.dy' = {c['dy']} m is too small to be a push (at least 0.001)")
     return c
@@ -283,9 +307,13 @@ def to_launch_args(s: dict) -> Dict[str, Any]:
 
 def pick_launch_args(s: dict) -> Dict[str, Any]:
     """The picking arguments of station.launch (the controller side) for this scenario."""
+    cal = s["calibration"]
     args = {"picking": True, "mode": s["pick"]["mode"], "strategy": s["pick"]["strategy"],
             "horizon": s["pick"]["horizon"], "controller_seed": s["seed"],
-            "follow_correction": s["pick"]["follow_correction"]}
+            "follow_correction": s["pick"]["follow_correction"],
+            "check_at_start": cal["check_at_start"], "check_every_s": cal["check_every_s"],
+            "check_every_picks": cal["check_every_picks"], "recalibrate_on_failure": cal["recalibrate"],
+            "drift_monitor": cal["drift_monitor"]}
     hj = s["pick"]["home_joints"]
     if hj is not None:  # else the launch file's default: motion.yaml's
         args["home_joints"] = "[" + ", ".join(repr(v) for v in hj) + "]"

@@ -1,0 +1,189 @@
+"""A drift monitor between calibration checks (ROS-free): has the camera moved since the last
+passed check? From data the controller already has, at the observation pose:
+
+1. **Frame-to-frame jumps.** Each frame's lips (on the lip plane, base frame) against the previous
+   frame's lips carried forward by the belt's velocity estimate over the time between them,
+   matched nearest-neighbour: the median offset. Between consecutive frames of a still camera it
+   is the detections' noise (about a millimetre); a camera knocked on its mount moves every lip
+   at once, by about the camera's height times the tilt (0.30 m x 1 degree = 5 mm). Across a gap
+   (the arm away picking, where a knock is likeliest) the belt may have changed speed meanwhile,
+   so only the offset across the belt counts there.
+   The same bottles must still be in view: a gap of a pick (several seconds) leaves none, so a
+   knock during a pick is left to the next two signals.
+2. **The belt's direction.** The belt-velocity estimate's heading against the one the reference
+   period measured: a camera turned about its optical axis turns it by the same angle.
+3. **The belt's centre line.** The lips' mean position across the belt over the last
+   `lateral_window` s against the reference period's: the bottles stand anywhere within the
+   spawner's lateral jitter, but their mean does not move; a camera tilted about the belt's
+   direction moves it by the camera's height times the tilt. Its noise is the jitter over the
+   square root of the bottles seen (+-2 cm and 25 bottles: about 2.3 mm).
+
+A jump raises the alarm when it lasts: the `confirm` frames after it are still off the frame
+before it by as much (a single glitched frame jumps there and back). A heading beyond its
+threshold in `confirm` consecutive frames raises it too. The caller then runs the full check;
+`reset()` after a passed check or a recalibration starts a new reference.
+Units: m, s, degrees; points (N, 3) in the tracking frame, velocities (3,).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class DriftConfig:
+    """step_mm: a frame-to-frame median offset beyond this (across the belt, or along it between
+    consecutive frames) is a jump; gap: s between frames beyond which only the across-belt part
+    counts; match_mm: nearest-neighbour gate; min_matches: lips matched for a pair to count;
+    heading_deg: the belt's heading off the reference by more than this; reference_s: s of
+    settled belt estimates the heading's reference averages; confirm / window: pairs beyond a
+    threshold that raise the alarm (window: at most this many frames wait for the confirmation)."""
+
+    step_mm: float = 4.0
+    gap: float = 0.5
+    match_mm: float = 25.0
+    min_matches: int = 3
+    heading_deg: float = 1.0
+    reference_s: float = 10.0
+    lateral_mm: float = 8.0
+    lateral_window: float = 10.0
+    confirm: int = 2
+    window: int = 5
+
+    def __post_init__(self):
+        for k in ("step_mm", "gap", "match_mm", "heading_deg", "reference_s", "lateral_mm", "lateral_window"):
+            v = getattr(self, k)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"drift monitor: {k} must be a positive number, got {v!r}")
+        if not (1 <= int(self.confirm) <= int(self.window)):
+            raise ValueError(f"drift monitor: need 1 <= confirm <= window, got {self.confirm}, {self.window}")
+
+
+class DriftMonitor:
+    def __init__(self, cfg: DriftConfig = DriftConfig()):
+        self.cfg = cfg
+        self.reset()
+
+    def reset(self):
+        """A new reference (after a passed check or a recalibration)."""
+        self._prev: Optional[Tuple[float, np.ndarray]] = None
+        self._pending = None         # (stamp, lips, dt, offset) of the frame before an unconfirmed jump
+        self._confirmed = self._waited = 0
+        self._ref_heading: Optional[float] = None
+        self._headings = []          # (stamp, heading rad) while the reference is being measured
+        self._ref_start: Optional[float] = None
+        self._heading_hits = 0
+        self._across = []            # (stamp, mean across-belt position m) of frames
+        self._ref_across: Optional[float] = None
+        self.last_lateral_mm = math.nan               # the centre line's shift off the reference
+        self.alarm: Optional[str] = None
+        self.last_offset_mm = (math.nan, math.nan)   # (along, across) of the last pair
+        self.last_heading_deg = math.nan              # the last estimate's heading off the reference
+
+    def update(self, stamp: float, points: np.ndarray, velocity: Optional[np.ndarray], settled: bool) -> Optional[str]:
+        """One frame at the observation pose: its lips (N, 3) and the belt's velocity estimate
+        (None or not settled: no heading and no carrying forward). Returns the alarm's reason
+        when it is raised now (once; then `alarm` holds it until reset)."""
+        if self.alarm is not None:
+            return None
+        P = np.asarray(points, float).reshape(-1, 3)
+        P = P[np.all(np.isfinite(P), axis=1)]
+        v = None if velocity is None else np.asarray(velocity, float).reshape(3)
+        moving = v is not None and settled and np.all(np.isfinite(v)) and float(np.hypot(v[0], v[1])) > 1e-3
+        why = None
+        if moving and self._prev is not None and len(P) and len(self._prev[1]):
+            why = self._jump(stamp, P, v)
+        if moving:
+            why = why or self._heading(stamp, v)
+            why = why or self._lateral(stamp, P)
+        self._prev = (float(stamp), P)
+        if why is not None:
+            self.alarm = why
+        return why
+
+    def _offset(self, t0: float, P0: np.ndarray, stamp: float, P: np.ndarray, v: np.ndarray):
+        """(along, across) median offset (m) of P from P0 carried forward to `stamp`, or None."""
+        dt = stamp - t0
+        if dt <= 0 or not len(P0):
+            return None
+        carried = P0[:, :2] + v[:2] * dt
+        d = np.linalg.norm(P[:, None, :2] - carried[None], axis=2)
+        j = np.argmin(d, axis=1)
+        ok = d[np.arange(len(P)), j] <= self.cfg.match_mm / 1000.0
+        if int(ok.sum()) < self.cfg.min_matches:
+            return None
+        off = np.median(P[ok, :2] - carried[j[ok]], axis=0)
+        u = v[:2] / np.linalg.norm(v[:2])
+        return float(off @ u), float(off[0] * -u[1] + off[1] * u[0])
+
+    def _is_jump(self, off, dt: float) -> bool:
+        lim = self.cfg.step_mm / 1000.0
+        return off is not None and (abs(off[1]) > lim or (dt <= self.cfg.gap and abs(off[0]) > lim))
+
+    def _jump(self, stamp: float, P: np.ndarray, v: np.ndarray) -> Optional[str]:
+        t0, P0 = self._prev
+        off = self._offset(t0, P0, stamp, P, v)
+        if off is not None:
+            self.last_offset_mm = (1000 * off[0], 1000 * off[1])
+        if self._pending is not None:  # a jump seen: does it last against the frame before it?
+            tp, Pp, dtp, first = self._pending
+            o = self._offset(tp, Pp, stamp, P, v)
+            if o is not None and self._is_jump(o, dtp):
+                self._confirmed += 1
+                if self._confirmed >= self.cfg.confirm:
+                    self._pending = None
+                    return (f"the lips jumped by {1000 * first[0]:+.1f} mm along and {1000 * first[1]:+.1f} mm across "
+                            f"the belt between frames {dtp:.2f} s apart, and stayed (at most {self.cfg.step_mm:g} mm): "
+                            "the camera may have moved")
+                return None
+            self._waited += 1
+            if o is not None or self._waited >= self.cfg.window:
+                self._pending = None  # it jumped back (a glitched frame), or no confirmation came
+            return None
+        if self._is_jump(off, stamp - t0):
+            self._pending, self._confirmed, self._waited = (t0, P0, stamp - t0, off), 0, 0
+        return None
+
+    def _heading(self, stamp: float, v: np.ndarray) -> Optional[str]:
+        h = math.atan2(v[1], v[0])
+        if self._ref_heading is None:
+            if self._ref_start is None:
+                self._ref_start = stamp
+            self._headings.append(h)
+            if stamp - self._ref_start >= self.cfg.reference_s and len(self._headings) >= 5:
+                self._ref_heading = math.atan2(np.median(np.sin(self._headings)), np.median(np.cos(self._headings)))
+            return None
+        dh = math.degrees(math.atan2(math.sin(h - self._ref_heading), math.cos(h - self._ref_heading)))
+        self.last_heading_deg = dh
+        self._heading_hits = self._heading_hits + 1 if abs(dh) > self.cfg.heading_deg else 0
+        if self._heading_hits >= self.cfg.confirm:
+            return (f"the belt's heading is {dh:+.2f} deg off the {self.cfg.reference_s:g} s after the last check (at "
+                    f"most {self.cfg.heading_deg:g}): the camera may have turned")
+        return None
+
+    def _lateral(self, stamp: float, P: np.ndarray) -> Optional[str]:
+        if self._ref_heading is None or not len(P):
+            return None  # across the reference heading: it must be known
+        n = np.array([-math.sin(self._ref_heading), math.cos(self._ref_heading)])
+        self._across.append((float(stamp), float(np.mean(P[:, :2] @ n))))
+        if self._ref_across is None:
+            if stamp - self._across[0][0] >= self.cfg.lateral_window:
+                self._ref_across = float(np.mean([a for _, a in self._across]))
+                self._across = []
+            return None
+        self._across = [(t, a) for t, a in self._across if t > stamp - self.cfg.lateral_window]
+        if stamp - self._across[0][0] < 0.9 * self.cfg.lateral_window:
+            return None
+        shift = float(np.mean([a for _, a in self._across])) - self._ref_across
+        self.last_lateral_mm = 1000 * shift
+        if abs(shift) > self.cfg.lateral_mm / 1000.0:
+            return (f"the belt's centre line moved {1000 * shift:+.1f} mm across over the last {self.cfg.lateral_window:g} s "
+                    f"(at most {self.cfg.lateral_mm:g} mm): the camera may have tilted")
+        return None
+
+    @property
+    def reference_ready(self) -> bool:
+        return self._ref_heading is not None

@@ -1,0 +1,110 @@
+"""The drift monitor (drift.py): a camera knocked on its mount is seen in the lips' frame-to-frame
+jump or in the belt's heading; a still camera, a noisy one and a belt that changes speed while
+the arm is away raise nothing."""
+import math
+
+import numpy as np
+import pytest
+
+from ur5e_controller.drift import DriftConfig, DriftMonitor
+
+V = np.array([0.10, 0.0, 0.0])   # the belt along +x at 0.10 m/s
+
+
+X0 = -0.40 + 0.05 * np.arange(400)                       # the bottles' x at t = 0: one every 5 cm upstream
+LAT = np.random.default_rng(0).uniform(-0.02, 0.02, 400)  # and where they stand across the belt
+
+
+def lips(t, shift=(0.0, 0.0)):
+    """The lips in view (x in [-0.4, 0]) at time t, the belt moving at V, seen off by `shift` (m)."""
+    x = X0 - V[0] * t
+    ok = (x > -0.40) & (x < 0.0)
+    return np.stack([x[ok] + shift[0], 0.5 + LAT[ok] + shift[1], np.full(ok.sum(), 0.25)], 1)
+
+
+def feed(m, t0, t1, rate=15.0, shift=(0.0, 0.0), v=None, noise=0.0005, seed=1):
+    rng = np.random.default_rng(seed)
+    v = -V if v is None else v
+    alarms = []
+    for t in np.arange(t0, t1, 1.0 / rate):
+        P = lips(t, shift=shift)
+        P[:, :2] += rng.normal(0, noise, (len(P), 2))
+        why = m.update(t, P, v, settled=True)
+        if why:
+            alarms.append((t, why))
+    return alarms
+
+
+def test_a_still_camera_with_noisy_detections_raises_nothing():
+    m = DriftMonitor()
+    assert feed(m, 0.0, 60.0, noise=0.001) == []
+    assert m.reference_ready and abs(m.last_heading_deg) < 0.3
+
+
+@pytest.mark.parametrize("shift, words", [((0.0, 0.010), "across the belt"), ((0.010, 0.0), "along")])
+def test_a_knock_moves_every_lip_at_once_and_is_caught_within_frames(shift, words):
+    m = DriftMonitor()
+    assert feed(m, 0.0, 10.0) == []
+    alarms = feed(m, 10.0, 12.0, shift=shift)
+    assert alarms and alarms[0][0] < 10.0 + 3 / 15 + 1e-9, alarms  # the jump and two frames confirming it
+    assert words in alarms[0][1] and "may have moved" in alarms[0][1]
+
+
+def test_across_a_gap_only_the_offset_across_the_belt_counts():
+    m = DriftMonitor()
+    assert feed(m, 0.0, 10.0) == []
+    # the camera away for 1.5 s while the belt slowed: the lips come back 'behind' where the old
+    # velocity puts them, which is not a moved camera
+    assert feed(m, 11.5, 13.0, shift=(0.02, 0.0)) == []
+    m2 = DriftMonitor()
+    feed(m2, 0.0, 10.0)
+    assert feed(m2, 11.5, 13.0, shift=(0.0, 0.012)), "a knock during the gap moves them across the belt"
+
+
+def test_a_knock_during_a_long_pick_moves_the_belts_centre_line():
+    m = DriftMonitor()
+    assert feed(m, 0.0, 25.0) == [], "the reference: heading, then the centre line"
+    # the arm away 7 s (no bottle seen before is in view after it), the camera tilted meanwhile
+    alarms = feed(m, 32.0, 50.0, shift=(0.0, 0.010))
+    assert alarms and "centre line moved" in alarms[0][1], alarms
+    assert alarms[0][0] < 32.0 + 10.0, "within the lateral window"
+    m2 = DriftMonitor()
+    assert feed(m2, 0.0, 25.0) == [] and feed(m2, 32.0, 120.0, noise=0.002) == [], "no false alarm when nothing moved"
+
+
+def test_a_camera_turned_about_its_axis_turns_the_belts_heading():
+    m = DriftMonitor(DriftConfig(step_mm=100.0))  # only the heading here
+    assert feed(m, 0.0, 10.0) == []
+    a = math.radians(2.0)
+    v = -np.array([V[0] * math.cos(a), V[0] * math.sin(a), 0.0])
+    alarms = feed(m, 10.0, 12.0, v=v)
+    assert alarms and "heading is +2.00 deg" in alarms[0][1]
+
+
+def test_reset_starts_a_new_reference_and_the_alarm_is_given_once():
+    m = DriftMonitor()
+    feed(m, 0.0, 10.0)
+    first = feed(m, 10.0, 11.0, shift=(0.0, 0.01))
+    assert len(first) == 1 and m.alarm
+    assert feed(m, 11.0, 12.0, shift=(0.0, 0.02)) == []
+    m.reset()
+    assert m.alarm is None and feed(m, 12.0, 30.0, shift=(0.0, 0.02)) == []
+
+
+def test_a_single_glitched_frame_is_not_a_knock():
+    m = DriftMonitor()
+    feed(m, 0.0, 10.0)
+    assert m.update(10.0, lips(10.0, shift=(0.0, 0.01)), -V, True) is None
+    assert feed(m, 10.0 + 1 / 15, 15.0) == []
+
+
+def test_without_a_settled_belt_estimate_nothing_is_judged():
+    m = DriftMonitor()
+    for t in np.arange(0, 2, 1 / 15):
+        assert m.update(t, lips(t, shift=(0.0, 0.05 * (t > 1))), None, settled=False) is None
+
+
+@pytest.mark.parametrize("kw", [dict(step_mm=0), dict(confirm=0), dict(confirm=6, window=5), dict(heading_deg=math.inf)])
+def test_bad_settings_are_refused(kw):
+    with pytest.raises(ValueError):
+        DriftConfig(**kw)
