@@ -50,6 +50,7 @@
   <test_depend>std_srvs</test_depend>
   <test_depend>tf2_ros</test_depend>
   <test_depend>trajectory_msgs</test_depend>
+  <test_depend>ur_dashboard_msgs</test_depend>
   <test_depend>ur5e_station_msgs</test_depend>
   <test_depend>python3-mss-pip</test_depend>
 </package>

@@ -67,6 +67,8 @@ class TestCalibrationHealth(unittest.TestCase):
         t_bump = rospy.get_time()
         r = self.inject(kind="camera_bump", start=0.0, duration=0.0, params_yaml="{rpy_deg: [2.0, 0.0, 0.0]}")
         self.assertTrue(r.success, r.message)
+        truth0 = self.truth
+        self.wait_for(lambda: self.truth is not truth0, 5, "the simulator's true camera after the bump")
         mm, deg = self.mount_error()
         self.assertGreater(deg, 1.5, "the bump did not move the true camera")
         within = rospy.get_param("~detect_within", 15.0)

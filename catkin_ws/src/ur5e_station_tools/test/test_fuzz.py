@@ -25,7 +25,9 @@ afterwards (clock, joint_states, images, controller status and tracks, a place g
 Known limits, not ours to change: robot_state_publisher publishes TF at a joint_states message's
 stamp and afterwards ignores older ones, so joint_states that carry the arm's joint names are
 sent at the current stamp only (a far-future one would stop the arm's TF for the rest of the
-run). Python actionlib clients take a status array from any publisher: a fuzzed status without
+run); and it aborts (std::runtime_error "Time is out of dual 32-bit range", exit -6) on a
+stamp at the end of ROS time (2^32 - 1 s), so joint_states go out at most 1e6 s ahead. Python
+actionlib clients take a status array from any publisher: a fuzzed status without
 their goal marks it lost, which can end a running motion (aborted, with a reason). Nothing
 subscribes to camera_info while the station runs (the controller reads it once at start), so
 its cases only go out if something does.
@@ -50,9 +52,11 @@ import yaml
 from actionlib_msgs.msg import GoalID, GoalStatus
 from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import CameraInfo, Image, JointState
-from std_srvs.srv import SetBool
+from std_msgs.msg import Bool
+from std_srvs.srv import SetBool, Trigger
+from ur_dashboard_msgs.msg import RobotMode, SafetyMode
 from ur5e_station_msgs.msg import ControllerStatus, LipDetections, MovementAction, MovementGoal, TrackedBottleArray
-from ur5e_station_msgs.srv import GetPoses, SetBeltSpeed
+from ur5e_station_msgs.srv import GetPoses, SetBeltSpeed, SetSpeedSliderFraction
 
 from model_spawner.bottle import BottleSpec, bottle_urdf
 from ur5e_motion.config import default_paths
@@ -77,6 +81,14 @@ SPECIAL = (math.nan, math.inf, -math.inf, 1e308, -1e308, -0.0, 0.0, 5e-324)
 SPECIAL32 = (math.nan, math.inf, -math.inf, 3e38, -3e38, -0.0, 0.0, 1e-45)
 HUGE = (100_000, 300_000, 1_000_000)
 REFUSE, SUCCEED = "refuse", "succeed"   # what a targeted request or goal must get
+# robotiq_2f_gripper_action_server (the real-driver profile's gripper): a goal out of its bounds is
+# accepted and never run nor finished (the fingers stay); a cancel ends it
+HANG = "hang"
+QUIET = ("idle", "stopped")  # the controller's states in which nothing moves
+# what the UR driver publishes latched, on change: a fuzzed message stays until the next change
+DRIVER_STATE_TOPICS = [("ur_hardware_interface/robot_program_running", Bool),
+                       ("ur_hardware_interface/robot_mode", RobotMode),
+                       ("ur_hardware_interface/safety_mode", SafetyMode)]
 
 
 # ==================================================================== helpers
@@ -430,7 +442,15 @@ class TestFuzz(unittest.TestCase):
         cls.status_msgs = []
         rospy.Subscriber("controller/status", ControllerStatus, cls._on_status, queue_size=20)
         cls.sim_js = None
+        cls.finger_js = None
         rospy.Subscriber("joint_states", JointState, cls._on_js, queue_size=5)
+        # the real profile's fingers are not on joint_states (no Robotiq driver publishes them)
+        rospy.Subscriber("sim/gripper_joint_states", JointState, lambda m: setattr(cls, "finger_js", m), queue_size=5)
+        # the driver's latched state as the simulator last published it (the fuzz publishes others)
+        cls.driver_state, cls.driver_pubs = {}, {}
+        for topic, mtype in DRIVER_STATE_TOPICS:
+            rospy.Subscriber(topic, mtype, cls._on_driver_state, callback_args=topic, queue_size=5)
+            cls.driver_pubs[topic] = rospy.Publisher(topic, mtype, queue_size=1, latch=True)
         assert wait_for(lambda: cls.status is not None, 400), "the controller never published its status"
         rospy.wait_for_service("object_detect/get_poses", 120)
         assert wait_for(lambda: cls.sim_js is not None, 60), "no joint_states from the simulator"
@@ -457,6 +477,50 @@ class TestFuzz(unittest.TestCase):
         if m._connection_header.get("callerid") == "/controller":
             cls.status = m
             cls.status_msgs.append((time.time(), m))
+
+    def finger_gap(self):
+        """The fingers' gap (m) from the simulator (the test may read it), None if unknown."""
+        for m in (self.finger_js, self.sim_js):
+            if m is not None and all(n in m.name for n in FINGERS):
+                return sum(m.position[list(m.name).index(n)] for n in FINGERS)
+        return None
+
+    @classmethod
+    def _on_driver_state(cls, m, topic):
+        if m._connection_header.get("callerid") == "/ur5e_sim":
+            cls.driver_state[topic] = m
+
+    def restore_robot(self):
+        """What an operator does after the fuzz: the robot's program running again, the slider at
+        100 %, and the driver's latched state (which the fuzz overwrote) as the simulator has it.
+        Returns the problems; none under driver:=legacy, which has none of these."""
+        if not self.driver_state:
+            return []
+        problems = []
+        try:
+            rospy.ServiceProxy("sim/set_speed_slider", SetSpeedSliderFraction)(speed_slider_fraction=1.0)
+        except rospy.ServiceException as e:
+            problems.append(f"sim/set_speed_slider(1.0): {e}")
+        ns = "ur_hardware_interface/"
+
+        def running():
+            s = self.driver_state
+            return (getattr(s.get(ns + "safety_mode"), "mode", None) == SafetyMode.NORMAL and
+                    getattr(s.get(ns + "robot_program_running"), "data", False))
+        t0 = time.time()
+        while not running() and time.time() - t0 < 60.0 and not rospy.is_shutdown():
+            try:  # the robot refuses to unlock within 5 s of a protective stop: try again
+                rospy.ServiceProxy(ns + "dashboard/unlock_protective_stop", Trigger)()
+                rospy.ServiceProxy(ns + "dashboard/play", Trigger)()
+            except rospy.ServiceException as e:
+                problems.append(f"the dashboard after the fuzz: {e}")
+                break
+            wait_for(running, 2.0)
+        if not running():
+            problems.append(f"the robot's program is not running 60 s after unlock and play: {self.driver_state}")
+        for topic, m in list(self.driver_state.items()):
+            self.driver_pubs[topic].publish(m)
+        return problems
 
     @classmethod
     def _on_js(cls, m):
@@ -509,7 +573,7 @@ class TestFuzz(unittest.TestCase):
         cls = roslib.message.get_message_class(type_name)
         cases = []
         if type_name == "sensor_msgs/JointState":
-            q = list(self.sim_js.position[:6]) if self.sim_js else [0.0] * 6
+            q = [self.sim_js.position[list(self.sim_js.name).index(n)] for n in ARM_JOINTS] if self.sim_js else [0.0] * 6
             cases = joint_state_cases(self.fz, q)
         elif type_name in TOPIC_CASES:
             cases = TOPIC_CASES[type_name](self.fz)
@@ -518,6 +582,8 @@ class TestFuzz(unittest.TestCase):
             m = self.fz.message(cls)
             if type_name == "sensor_msgs/JointState":  # the arm's names never come from the generator
                 m.name = [n for n in m.name if n not in ARM_JOINTS + FINGERS]
+                if m.header.stamp.secs == 2 ** 32 - 1:  # robot_state_publisher aborts (see the docstring)
+                    m.header.stamp = rospy.Time.from_sec(rospy.get_time() + 1e6)
             out.append((f"random #{len(out)}", m))
         return out[: max(self.n_messages, len(cases))]
 
@@ -633,22 +699,29 @@ class TestFuzz(unittest.TestCase):
         if action_type == "ur5e_station_msgs/MovementAction":
             cases = movement_cases()
         elif action_type == "control_msgs/FollowJointTrajectoryAction":
-            cases = trajectory_cases(goal_cls, list(self.sim_js.position[:6]))
+            cases = trajectory_cases(goal_cls, [self.sim_js.position[list(self.sim_js.name).index(n)] for n in ARM_JOINTS])
         elif action_type == "control_msgs/GripperCommandAction":
-            cases = gripper_cases(goal_cls)
+            cases = gripper_cases(goal_cls, real=rospy.get_param("/ur5e_sim/driver", "real") == "real")
         else:
             cases = []
         out = [(f"targeted: {label}", g, expect) for label, g, expect in cases]
+        real_gripper = action_type == "control_msgs/GripperCommandAction" and \
+            rospy.get_param("/ur5e_sim/driver", "real") == "real"
         while len(out) < max(self.n_goals, len(cases)):
-            out.append((f"random #{len(out)}", self.fz.message(goal_cls), None))
+            # random numbers are out of the real gripper's bounds: it takes them and never runs them
+            out.append((f"random #{len(out)}", self.fz.message(goal_cls), HANG if real_gripper else None))
         return action_cls, out
 
     def test_3_actions(self):
         failures = []
         # manual mode and idle first: a controller pick would preempt (and so hide) a goal that hangs
+        # the robot running again (the fuzz stopped it through the dashboard and the faults); a
+        # controller stopped by the fuzzed controller/stop stays stopped: nothing moves either way
+        failures += self.restore_robot()
         rospy.ServiceProxy("controller/auto", SetBool)(data=False)
-        if not wait_for(lambda: self.status.mode == "manual" and self.status.state == "idle", 180.0, 0.5):
-            failures.append(f"the controller is not idle in manual mode 180 s after the service fuzz: {self.status}")
+        if not wait_for(lambda: self.status.mode == "manual" and self.status.state in QUIET, 180.0, 0.5):
+            failures.append(f"the controller is not idle or stopped in manual mode 180 s after the service fuzz: "
+                            f"{self.status}")
         for ns in sorted(self.actions):
             action_type, nodes = self.actions[ns]
             action_cls, goals = self.goals_for(ns, action_type)
@@ -680,7 +753,24 @@ class TestFuzz(unittest.TestCase):
 
     def run_goal(self, client, ns, goal, what, expect=None, timeout=60.0):
         """Send a goal and wait for its end: a refusal must say why; an accepted goal must end;
-        nobody but this test cancels it."""
+        nobody but this test cancels it. HANG: the server takes it and runs nothing (the fingers
+        stay) until the cancel, which ends it."""
+        if expect == HANG:
+            gap0 = self.finger_gap()
+            client.send_goal(goal)
+            if wait_for(lambda: client.simple_state == actionlib.SimpleGoalState.DONE, 3.0, 0.02):
+                st = client.get_state()
+                if st != GoalStatus.SUCCEEDED:  # a valid random goal may succeed; an invalid one never ends
+                    return f"action {ns}: goal {what} ended {GoalStatus.to_string(st)}: the driver takes such goals"
+                return None
+            moved = abs(self.finger_gap() - gap0) if gap0 is not None and self.finger_gap() is not None else 0.0
+            client.cancel_goal()
+            if not wait_for(lambda: client.simple_state == actionlib.SimpleGoalState.DONE, 20.0, 0.05):
+                return f"action {ns}: goal {what} did not end 20 s after its cancel"
+            if moved > 0.002 and not (math.isfinite(goal.command.position) and -0.017 <= goal.command.position <= 0.085
+                                      and 30.0 <= goal.command.max_effort <= 100.0):
+                return f"action {ns}: goal {what} out of the bounds moved the fingers by {1000 * moved:.1f} mm"
+            return None
         client.send_goal(goal)
         done = wait_for(lambda: client.simple_state == actionlib.SimpleGoalState.DONE, timeout, 0.02)
         if not done:
@@ -714,6 +804,7 @@ class TestFuzz(unittest.TestCase):
         for e in self.errors_answered:
             rospy.logwarn("fuzz: answered by an exception (the node stayed up): %s", e)
         failures += self.check_nodes("the whole fuzz")
+        failures += self.restore_robot()
         type(self).current, n_esc = "nothing (the checks after the fuzz)", len(self.escaped)
         # /clock advances
         t0 = rospy.get_time()
@@ -755,8 +846,8 @@ class TestFuzz(unittest.TestCase):
             failures.append(f"controller/auto after the fuzz: {e}")
         if not wait_for(lambda: len(self.status_msgs) > n0 and self.status.mode == "manual", 20.0):
             failures.append("the controller published no status after controller/auto (false) following the fuzz")
-        if not wait_for(lambda: self.status.state == "idle", 180.0, 0.5):
-            failures.append(f"the controller is not idle 180 s after the fuzz: {self.status}")
+        if not wait_for(lambda: self.status.state in QUIET, 180.0, 0.5):
+            failures.append(f"the controller is not idle or stopped 180 s after the fuzz: {self.status}")
         # the movement server executes a valid goal: the place point, pick=false
         with open(default_paths()["motion"]) as f:
             place = yaml.safe_load(f)["place"]
@@ -912,11 +1003,19 @@ def trajectory_cases(goal_cls, q):
     ]
 
 
-def gripper_cases(goal_cls):
+def gripper_cases(goal_cls, real: bool = True):
+    """The legacy profile refuses bad goals; robotiq_2f_gripper_action_server (real) takes them
+    and never runs them."""
     from control_msgs.msg import GripperCommand
 
     def g(p, e):
         return goal_cls(command=GripperCommand(position=p, max_effort=e))
+    if real:
+        hang = ((math.nan, 50.0), (math.inf, 50.0), (-1.0, 50.0), (1.0, 50.0), (1e308, 50.0), (0.04, math.nan),
+                (0.04, -1.0), (0.04, 1e308), (0.085, 0.0))
+        ok = ((0.04, 50.0), (0.085, 30.0))
+        return ([(f"position {p}, effort {e}", g(p, e), HANG) for p, e in hang]
+                + [(f"position {p}, effort {e}", g(p, e), SUCCEED) for p, e in ok])
     bad = ((math.nan, 10.0), (math.inf, 10.0), (-1.0, 10.0), (1.0, 10.0), (1e308, 10.0), (0.04, math.nan))
     ok = ((0.04, -1.0), (0.04, 1e308), (0.085, 0.0))
     return ([(f"position {p}, effort {e}", g(p, e), REFUSE) for p, e in bad]

@@ -69,6 +69,13 @@ class TestMovement(unittest.TestCase):
                 return b
         return None
 
+    def arm(self, values):
+        """The six arm joints' entries of a joint_states field, in the UR order (the real driver
+        publishes its joints sorted by name)."""
+        names = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
+                 "wrist_3_joint"]
+        return np.array([values[list(self.js.name).index(n)] for n in names])
+
     def wait_sim(self, seconds):
         end = rospy.get_time() + seconds
         while rospy.get_time() < end:
@@ -142,7 +149,7 @@ class TestMovement(unittest.TestCase):
         self.assertEqual(self.client.get_state(), GoalStatus.PREEMPTED)
         self.assertIn("cancel", self.client.get_result().reason)
         self.wait_sim(1.5)
-        self.assertLess(np.abs(np.array(self.js.velocity[:6])).max(), 0.01, "the arm still moves after the cancel")
+        self.assertLess(np.abs(self.arm(self.js.velocity)).max(), 0.01, "the arm still moves after the cancel")
         home = rospy.ServiceProxy("movement/go_home", Trigger)()
         self.assertTrue(home.success, home.message)
 
@@ -159,7 +166,7 @@ class TestMovement(unittest.TestCase):
         self.assertTrue(self.client.wait_for_result(rospy.Duration(30)), "no result after the cancel")
         home = rospy.ServiceProxy("movement/go_home", Trigger)()
         self.assertTrue(home.success, home.message)
-        self.assertLess(np.abs(np.array(self.js.position[:6]) - self.motion["home_joints"]).max(), 0.01,
+        self.assertLess(np.abs(self.arm(self.js.position) - self.motion["home_joints"]).max(), 0.01,
                         "go home said home but the arm is not there")
 
     def test_4_malformed_goals_are_rejected_with_a_reason(self):

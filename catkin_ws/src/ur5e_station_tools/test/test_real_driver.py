@@ -97,7 +97,7 @@ class TestRealDriver(unittest.TestCase):
         r = self.inject(kind="protective_stop", start=0.0, duration=0.0, params_yaml="")
         self.assertTrue(r.success, r.message)
         self.wait_for(lambda: self.status.state == "stopped", 10, "the controller stopped")
-        self.assertEqual(self.status.mode, "manual", "auto mode must go off at a protective stop")
+        self.wait_for(lambda: self.status.mode == "manual", 2, "auto mode off at the protective stop")
         self.wait_for(lambda: "protective stop" in self.status.robot, 5, "the status saying the robot protective-stopped")
         self.assertIn("stopped", self.status.message)
         self.assertFalse(self.status.robot_ok)

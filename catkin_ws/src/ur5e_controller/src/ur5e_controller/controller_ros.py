@@ -176,6 +176,25 @@ class ControllerNode:
         # the robot, as the UR driver reports it (movement.RobotState)
         self.robot = RobotState(required=p("require_robot_state", True, bool))
         self._robot_lock = threading.Lock()
+        # the calibration's health check, recalibration on demand, and the drift monitor between checks
+        self.checker = CalibrationChecker(p, self.tf, self.frame_after, lambda: self._info_latest, kin_tool0, limits,
+                                          self.mcfg.home_joints, self.camera_frame, self.frame, self.flange_frame)
+        self.drift = DriftMonitor(DriftConfig(p("drift_step_mm", 4.0, float), heading_deg=p("drift_heading_deg", 1.0, float),
+                                              lateral_mm=p("drift_lateral_mm", 8.0, float)))
+        self.drift_on = p("drift_monitor", True, bool)
+        self.check_every_s = p("check_every_s", 0.0, float)       # sim s between periodic checks in auto mode (0: none)
+        self.check_every_picks = p("check_every_picks", 0, int)   # picks between periodic checks (0: none)
+        self.recalibrate_on_failure = p("recalibrate_on_failure", False, bool)
+        self.resume_after_recalibration = p("resume_after_recalibration", False, bool)
+        self._check_due: Optional[str] = "start" if p("check_at_start", False, bool) else None
+        self._recalibrate_due = False
+        self._recal_verdict = "handeye"
+        self._resume_auto_after_check = False
+        self._check_done = threading.Event()
+        self._last_check_time, self._picks_since_check = rospy.get_time(), 0
+        self.checks = self.recalibrations = 0
+        self.calibration_text = ""
+        self.pub_check = rospy.Publisher("~calibration_check", CalibrationCheck, queue_size=5, latch=True)
         # every attempt and every bottle that passed, on disk as it happens (survives a crash)
         self.log = PickLog(os.path.expanduser(p("pick_log", "~/.ros/ur5e_station/pick_log.csv", str)))
         self._log("start", rospy.get_time(), reason=f"controller started ({self.mode} mode, strategy {self.strategy})")
@@ -210,25 +229,6 @@ class ControllerNode:
         rospy.Service("~stop", Trigger, self._srv_stop)
         rospy.Service("~go_home", Trigger, self._srv_go_home)
         self._home_request = False
-        # the calibration's health check, recalibration on demand, and the drift monitor between checks
-        self.checker = CalibrationChecker(p, self.tf, self.frame_after, lambda: self._info_latest, kin_tool0, limits,
-                                          self.mcfg.home_joints, self.camera_frame, self.frame, self.flange_frame)
-        self.drift = DriftMonitor(DriftConfig(p("drift_step_mm", 4.0, float), heading_deg=p("drift_heading_deg", 1.0, float),
-                                              lateral_mm=p("drift_lateral_mm", 8.0, float)))
-        self.drift_on = p("drift_monitor", True, bool)
-        self.check_every_s = p("check_every_s", 0.0, float)       # sim s between periodic checks in auto mode (0: none)
-        self.check_every_picks = p("check_every_picks", 0, int)   # picks between periodic checks (0: none)
-        self.recalibrate_on_failure = p("recalibrate_on_failure", False, bool)
-        self.resume_after_recalibration = p("resume_after_recalibration", False, bool)
-        self._check_due: Optional[str] = "start" if p("check_at_start", False, bool) else None
-        self._recalibrate_due = False
-        self._recal_verdict = "handeye"
-        self._resume_auto_after_check = False
-        self._check_done = threading.Event()
-        self._last_check_time, self._picks_since_check = rospy.get_time(), 0
-        self.checks = self.recalibrations = 0
-        self.calibration_text = ""
-        self.pub_check = rospy.Publisher("~calibration_check", CalibrationCheck, queue_size=5, latch=True)
         rospy.Subscriber(info_topic, CameraInfo, self._on_info, queue_size=2)
         rospy.Service("~check_calibration", Trigger, self._srv_check)
         rospy.Service("~recalibrate", Trigger, self._srv_recalibrate)
@@ -608,6 +608,8 @@ class ControllerNode:
             if not ok:
                 rospy.logwarn("controller: go home failed: %s", why)
             self.cycle.done(Step.GO_HOME, ok, "robot" if not ok else "", why, rospy.get_time())
+            if self.cycle.state == State.STOPPED:
+                self.mode = "manual"
             self.message = "at the observation pose" if ok else self.cycle.stop_reason
             return
         # a pick: the operator's request, or auto mode's choice
@@ -651,6 +653,8 @@ class ControllerNode:
             self.target, self.progress = 0, 0
             self.cycle.done(Step.PICK, ok or cause not in ("robot",), cause, why, rospy.get_time())
             self._picks_since_check += 1
+            if self.cycle.state == State.STOPPED:
+                self.mode = "manual"  # a stop turns auto mode off, whoever saw it first
             self._publish_status()
 
     # ================================================================ calibration
