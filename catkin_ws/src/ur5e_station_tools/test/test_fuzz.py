@@ -54,9 +54,9 @@ from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
-from ur_dashboard_msgs.msg import RobotMode, SafetyMode
 from ur5e_station_msgs.msg import ControllerStatus, LipDetections, MovementAction, MovementGoal, TrackedBottleArray
 from ur5e_station_msgs.srv import GetPoses, SetBeltSpeed, SetSpeedSliderFraction
+from ur_dashboard_msgs.msg import RobotMode, SafetyMode
 
 from model_spawner.bottle import BottleSpec, bottle_urdf
 from ur5e_motion.config import default_paths
