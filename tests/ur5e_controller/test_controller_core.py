@@ -378,3 +378,96 @@ def test_a_follow_is_corrected_once_from_the_frames_taken_on_the_way_to_the_bott
     assert out is None and small.done and small.correction is None, "under min_offset: no correction"
     with pytest.raises(ValueError, match="velocity"):
         FollowCorrection(PickGoal(1, goal.lip, 10.0, 1.0, 1.0, 1.5, 12.0, "motion"))
+
+
+def test_each_passed_bottle_gets_the_reason_that_stopped_it(seen, planner):
+    """The pick log's reasons (issue 24): a bottle out of reach in time, no settled belt estimate
+    and too few fresh detections each produce their own reason, not 'not chosen'."""
+    from ur5e_controller.adapt import PassLedger
+
+    scene, per, now = seen
+    picker = PickPlanner(planner, CLOSING)
+    q = MCFG.home_joints
+    ids = {t.id for t in per.confirmed() if t.hits >= 6 and t.last_seen == per.last_stamp}
+    assert len(ids) >= 3
+    # out of reach in time: where the pick would be (12 s on, 1.2 m downstream) no bottle is reachable
+    led = PassLedger()
+    assert choose_auto(per, picker, now, q, np.random.default_rng(0), set(), lookahead=12.0, ledger=led) is None
+    reasons = {tid: led.passed(tid, 0.0, 1.0) for tid in ids}
+    assert {r.key for r in reasons.values()} == {"reach"}, reasons
+    assert all("belt 0.10" in r.text for r in reasons.values()), reasons
+    # several reachable: the others are 'not chosen among N reachable'
+    led = PassLedger()
+    t = choose_auto(per, picker, now, q, np.random.default_rng(0), set(), ledger=led)
+    assert t is not None
+    others = [tid for tid in ids if tid != t.id]
+    keys = {led.passed(tid, 0.0, 1.0).key for tid in others}
+    assert "not_chosen" in keys, keys
+    # no settled estimate: two frames of a fresh perception
+    fresh = Perception(camera(), tcfg.load(), "base")
+    T = look_down_pose(0.15, -0.5, LIP_Z + 0.30)
+    for tt, px, _lab, _n in pixel_frames(scene, camera(), T, FPS, 0.3, noise_px=0.3, seed=4):
+        fresh.update(tt, px, T)
+    assert not fresh.ready and fresh.confirmed()
+    led = PassLedger()
+    assert choose_auto(fresh, picker, 0.3, q, np.random.default_rng(0), set(), ledger=led) is None
+    assert {led.passed(tr.id, 0.0, 0.3).key for tr in fresh.confirmed()} == {"settling"}
+    # too few fresh detections: the first frame after a 2 s gap (the arm away picking)
+    gap = Perception(camera(), tcfg.load(), "base")
+    frs = pixel_frames(scene, camera(), T, FPS, 6.0, noise_px=0.3, seed=4)
+    for tt, px, _lab, _n in [f for f in frs if f[0] < 3.0]:
+        gap.update(tt, px, T)
+    back = [f for f in frs if f[0] >= 5.0][0]
+    gap.update(back[0], back[1], T)
+    led = PassLedger()
+    assert choose_auto(gap, picker, back[0], q, np.random.default_rng(0), set(), ledger=led) is None
+    r = [led.passed(tr.id, 0.0, back[0]) for tr in gap.confirmed() if tr.hits >= 6 and tr.last_seen == back[0]]
+    assert r and {x.key for x in r} == {"few_fresh"}, r
+    assert "since the camera came back" in r[0].text
+
+
+def test_auto_goal_notes_a_refused_goal_as_out_of_reach_in_time(seen, planner):
+    from ur5e_controller.adapt import PassLedger
+
+    scene, per, now = seen
+    short = PickPlanner(planner, CLOSING, fixed_horizon=0.3)
+    led = PassLedger()
+    assert auto_goal(per, short, now, MCFG.home_joints, np.random.default_rng(1), done=set(), ledger=led) is None
+    keys = {led.passed(t.id, 0.0, 1.0).key for t in per.confirmed() if t.hits >= 6}
+    assert "reach" in keys, keys
+
+
+@pytest.fixture(scope="module")
+def mount():
+    """The wrist camera's mount for these tests: straight down 0.30 m above the lip plane at the
+    home pose, over tool0; the kinematics without a tool (tool0 in base)."""
+    kin0 = UR5eKinematics.from_yaml(P["kinematics"])
+    T0 = kin0.fk(MCFG.home_joints)
+    return kin0, np.linalg.inv(T0) @ look_down_pose(T0[0, 3], T0[1, 3], LIP_Z + 0.30), (T0[0, 3], T0[1, 3])
+
+
+def test_the_observation_pose_is_the_default_at_the_operating_point_and_turns_upstream_when_it_must(planner, mount):
+    from ur5e_controller.adapt import plan_view
+    from ur5e_motion.follow import FollowConfig
+
+    kin0, T_tool0_cam, p0 = mount
+    limits = PlanningLimits.from_yaml(P["planning_limits"], P["hardware_limits"])
+    q = MCFG.home_joints
+    wait = PickPlanner(planner, CLOSING, strategy="wait")
+    vp = plan_view(wait, kin0, q, T_tool0_cam, camera(), LIP_Z, p0, (0.10, 0, 0), 15.0, limits=limits)
+    assert vp.ok and vp.tilt_deg == 0 and np.allclose(vp.joints, q), vp.reason
+    assert vp.window > 2.0, "at 0.10 m/s a bottle stays pickable for seconds from the straight-down view"
+    follow = PickPlanner(planner, CLOSING, strategy="follow", follow_cfg=FollowConfig.from_yaml(P["motion"]))
+    vp = plan_view(follow, kin0, q, T_tool0_cam, camera(), LIP_Z, p0, (0.30, 0, 0), 15.0, limits=limits)
+    assert vp.ok and vp.tilt_deg > 0 and vp.window >= 0.15 and vp.min_hits == 6, vp.reason
+    T_cam = kin0.fk(vp.joints) @ T_tool0_cam
+    assert np.linalg.norm(T_cam[:3, 3] - (kin0.fk(q) @ T_tool0_cam)[:3, 3]) < 1e-3, "turned about its own centre"
+    assert vp.seen[0] < -0.2, f"it sees further upstream: {vp.seen}"
+    # faster: only with fewer detections before a pick (3, the floor) is a tilted view enough
+    vp = plan_view(follow, kin0, q, T_tool0_cam, camera(), LIP_Z, p0, (0.35, 0, 0), 15.0, limits=limits)
+    assert vp.ok and vp.min_hits < 6 and vp.tilt_deg > 0, vp.reason
+    # faster still: no pose is enough at 15 Hz; it says so and what it would take
+    vp = plan_view(follow, kin0, q, T_tool0_cam, camera(), LIP_Z, p0, (0.40, 0, 0), 15.0, limits=limits)
+    assert not vp.ok and vp.rate_needed > 15.0 and "the camera needs" in vp.reason, vp.reason
+    with pytest.raises(ValueError):
+        plan_view(follow, kin0, q, T_tool0_cam, camera(), LIP_Z, p0, (0.0, 0, 0), 15.0, limits=limits)

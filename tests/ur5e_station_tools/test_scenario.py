@@ -14,7 +14,8 @@ SCENARIOS = sorted(glob.glob(os.path.join(SRC, "ur5e_station_tools", "scenarios"
 def test_defaults_are_the_originals_operating_point():
     s = validate({})
     assert s["belt"]["speed"] == 0.10 and s["bottles"]["spacing"] == 0.05 and s["gripper"]["closing_time"] == 0.85
-    assert s["pick"] == {"mode": "auto", "strategy": "wait", "horizon": 0.0, "home_joints": None,
+    # the station sets itself up for the belt it sees (issue 24): strategy, prediction and pose auto
+    assert s["pick"] == {"mode": "auto", "strategy": "auto", "prediction": "auto", "horizon": 0.0, "home_joints": "auto",
                          "follow_correction": False, "resume_after_stop": None}
     assert s["driver"] == "real" and to_launch_args(s)["driver"] == "real", "the real drivers' contracts by default"
 
@@ -87,7 +88,12 @@ def test_an_observation_pose_goes_to_the_launch_only_when_the_scenario_names_one
     from ur5e_station_tools.scenario import pick_launch_args
 
     args = pick_launch_args(validate({"pick": {"strategy": "follow"}}))
-    assert args["strategy"] == "follow" and args["picking"] is True and "home_joints" not in args
+    assert args["strategy"] == "follow" and args["picking"] is True and args["home_joints"] == "auto"
+    assert args["prediction"] == "auto"
+    assert pick_launch_args(validate({"pick": {"home_joints": "default"}}))["home_joints"] == "", "motion.yaml's"
+    assert pick_launch_args(validate({"pick": {"home_joints": None}}))["home_joints"] == "auto"
+    with pytest.raises(ScenarioError, match="pick.prediction"):
+        validate({"pick": {"prediction": "kalman"}})
     args = pick_launch_args(validate({"pick": {"home_joints": [1.5, -1.5, 1, -1.2, -1.3, -1.6]}}))
     from ur5e_motion.observation import parse_home_joints
     np.testing.assert_allclose(parse_home_joints(args["home_joints"]), [1.5, -1.5, 1, -1.2, -1.3, -1.6])

@@ -144,3 +144,23 @@ def test_predict_many_gives_the_same_numbers_as_predict():
             assert np.allclose(p.position, q.position, atol=1e-9)
     cv.update(tr.tracks, None, now)
     assert [p.status for p in cv.predict_many(tracks[-1:], stamp=now + 1)] == ["not enough data"]
+
+
+def test_auto_prediction_uses_the_arc_on_a_curve_and_constant_velocity_on_a_straight_belt():
+    from ur5e_controller.tracking.prediction import AutoPredictor
+
+    for shape, want in (("arc", "arc"), ("straight", "constant_velocity")):
+        kw = {"shape": "arc", "radius": 0.6} if shape == "arc" else {}
+        sc = Scene(speed=0.1, spacing=0.08, seed=2, **kw)
+        frs = frames(sc, 15.0, 10.0, WINDOW, noise=0.0003, seed=4)
+        tr, auto = MotionTracker(), tcfg.make_predictor(tcfg.load(), "auto")
+        assert isinstance(auto, AutoPredictor)
+        lab = {}
+        for t, P, L in frs:
+            tracks = tr.update(t, P, window_checker(WINDOW))
+            auto.update(tracks, tr.belt_velocity(t), t)
+            for p, lb in zip(P, L):
+                lab[(t, p[0], p[1])] = lb
+        assert auto.choice == want, (shape, auto.reason)
+        e = errors(sc, tr, auto, lab, frs[-1][0])
+        assert e.max() < 0.003, (shape, e)

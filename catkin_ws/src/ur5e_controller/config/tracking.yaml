@@ -47,7 +47,9 @@ tracker:
     max_distance: null    # no gate (the original)
 
 prediction:
-  method: constant_velocity   # constant_velocity | trajectory_analog | arc | belt_motion
+  method: auto                # auto | constant_velocity | trajectory_analog | arc | belt_motion
+                              # auto: the arc when the tracks' paths curve, else constant velocity (AutoPredictor)
+  auto: {max_radius: 3.0, max_rms: 0.004, confirm: 2}   # a curve: radius <= 3 m, rms <= 4 mm, 2 fits in a row
   constant_velocity: {window: 2.0, max_points: 60, sigma_floor: 0.0003, use_belt: true}
   trajectory_analog: {max_offset: 0.05, smooth: 5, min_reference_points: 5, library_size: 60}
   arc: {window: 6.0, max_points_per_track: 30, min_points: 12, max_radius: 10.0, min_span: 0.05, refit_period: 0.5, track_window: 2.0}

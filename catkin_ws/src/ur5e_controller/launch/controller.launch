@@ -33,12 +33,13 @@
   <arg name="mode" default="manual" doc="manual: pick what the operator chooses (panel, rviz Publish Point, controller/pick_track); auto: random reachable bottles continuously"/>
   <arg name="panel" default="false" doc="start the operator panel (needs a display)"/>
   <arg name="panel_x" default="0" doc="the panel window's x position on the display (px)"/>
-  <arg name="strategy" default="wait" doc="wait: the gripper waits at the predicted point and closes timed (the original's); follow: it matches the bottle's velocity and grasps moving with it (faster belts)"/>
+  <arg name="strategy" default="auto" doc="wait or follow from the measured belt speed and the gripper's measured closing time (the default, ur5e_controller/adapt.py), or fixed: wait (the gripper waits at the predicted point, the original's) or follow (it grasps moving with the bottle)"/>
   <arg name="horizon" default="0.0" doc="fixed prediction horizon (s); 0: from the planner's time estimate plus a margin"/>
   <arg name="horizon_margin" default="0.35" doc="s added to the planned motion's duration for the horizon"/>
   <arg name="seed" default="0" doc="auto mode's random choice"/>
   <arg name="follow_correction" default="false" doc="strategy follow: correct the pick in flight from the frames the wrist camera takes while the arm moves to the bottle (movement/follow_update)"/>
-  <arg name="home_joints" default="" doc="the observation pose (where the camera's frames are used), 6 joint positions (rad) as a yaml list; empty: motion.yaml's home_joints"/>
+  <arg name="home_joints" default="auto" doc="the observation pose: auto (the controller computes it for the measured belt once its estimate settles, and moves there in auto mode), empty (motion.yaml's home_joints) or 6 joint positions (rad) as a yaml list"/>
+  <arg name="prediction" default="" doc="the predictor: empty (tracking.yaml's prediction.method, auto: the arc when the tracks curve, else constant velocity), or constant_velocity, arc, trajectory_analog, belt_motion"/>
   <arg name="min_fresh_hits" default="3" doc="auto mode picks a bottle only after this many detections of it since the arm came back from the last pick (0: off)"/>
   <arg name="pick_log" default="$(env HOME)/.ros/ur5e_station/pick_log.csv" doc="append-only CSV of every pick attempt and every bottle that passed (survives a crash; appended to across runs)"/>
   <arg name="detection_backend" default="onnx" doc="onnx or ultralytics (see detection.launch)"/>
@@ -76,6 +77,7 @@
     <param name="min_fresh_hits" value="$(arg min_fresh_hits)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="home_joints" type="str" value="$(arg home_joints)"/>
+    <param name="prediction" type="str" value="$(arg prediction)"/>
     <param name="follow_correction" value="$(arg follow_correction)"/>
     <param name="pick_log" value="$(arg pick_log)"/>
     <param name="kinematics" value="$(arg kinematics)"/>

@@ -41,8 +41,9 @@
   <arg name="dry_run" default="false" doc="plan every motion and show it in rviz (movement/planned_path); nothing moves"/>
   <arg name="velocity_scaling" default="0.25" doc="the arm's joint velocity and acceleration limits scaled, (0, 1]: 0.25 for the first runs, 1.0 once commissioned"/>
   <arg name="mode" default="manual" doc="manual (the operator chooses) or auto (random reachable bottles continuously)"/>
-  <arg name="strategy" default="wait" doc="wait or follow"/>
-  <arg name="home_joints" default="" doc="the observation pose, 6 joint positions (rad) as a yaml list; empty: motion.yaml's"/>
+  <arg name="strategy" default="auto" doc="wait or follow from the measured belt speed and the gripper's measured closing time (the default, ur5e_controller/adapt.py), or fixed: wait (the gripper waits at the predicted point, the original's) or follow (it grasps moving with the bottle)"/>
+  <arg name="home_joints" default="auto" doc="the observation pose: auto (the controller computes it for the measured belt once its estimate settles, and moves there in auto mode), empty (motion.yaml's home_joints) or 6 joint positions (rad) as a yaml list"/>
+  <arg name="prediction" default="" doc="the predictor: empty (tracking.yaml's prediction.method, auto: the arc when the tracks curve, else constant velocity), or constant_velocity, arc, trajectory_analog, belt_motion"/>
   <arg name="detection_weights" default="" doc="the detector's ONNX weights retrained on the cell's frames (docs/real_cell.md); empty: the shipped ones (trained on simulated frames)"/>
   <arg name="pick_log" default="$(env HOME)/.ros/ur5e_station/pick_log.csv" doc="the pick log"/>
   <arg name="gui" default="true" doc="rviz with the station's config (plans, tracks, camera)"/>
@@ -109,6 +110,7 @@
     <arg name="mode" value="$(arg mode)"/>
     <arg name="strategy" value="$(arg strategy)"/>
     <arg name="home_joints" value="$(arg home_joints)"/>
+    <arg name="prediction" value="$(arg prediction)"/>
     <arg name="gripper_closing_time" value="$(arg gripper_closing_time)"/>
     <arg name="gripper_action" value="$(arg gripper_name)"/>
     <arg name="gripper_min_effort" value="$(arg gripper_min_effort)"/>

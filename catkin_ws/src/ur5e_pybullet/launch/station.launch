@@ -54,11 +54,12 @@
   <arg name="picking" default="false" doc="also start the controller side: movement server, lip detector, controller node"/>
   <arg name="mode" default="manual" doc="with picking: manual (panel, rviz Publish Point, controller/pick_track) or auto (random reachable bottles, continuously)"/>
   <arg name="panel" default="false" doc="with picking: the operator panel (a Qt window; needs a display)"/>
-  <arg name="strategy" default="wait" doc="with picking: wait (the gripper waits at the predicted point, the original's) or follow (it grasps moving with the bottle)"/>
+  <arg name="strategy" default="auto" doc="with picking: wait or follow from the measured belt speed and the gripper's measured closing time (the default, ur5e_controller/adapt.py), or fixed: wait (the gripper waits at the predicted point, the original's) or follow (it grasps moving with the bottle)"/>
   <arg name="horizon" default="0.0" doc="with picking: fixed prediction horizon (s); 0: the planner's time estimate plus a margin"/>
   <arg name="controller_seed" default="0" doc="with picking: auto mode's random choice"/>
   <arg name="follow_correction" default="false" doc="with picking and strategy follow: correct each pick in flight from the wrist camera's frames while the arm moves"/>
-  <arg name="home_joints" default="" doc="with picking: the observation pose, 6 joint positions (rad) as a yaml list; empty: motion.yaml's home_joints (scripts/observation_pose --tilt-deg 15: the camera turned upstream)"/>
+  <arg name="home_joints" default="auto" doc="with picking: the observation pose: auto (the controller computes it for the measured belt once its estimate settles, and moves there in auto mode), empty (motion.yaml's home_joints) or 6 joint positions (rad) as a yaml list"/>
+  <arg name="prediction" default="" doc="with picking: the predictor: empty (tracking.yaml's prediction.method, auto: the arc when the tracks curve, else constant velocity), or constant_velocity, arc, trajectory_analog, belt_motion"/>
   <arg name="pick_log" default="$(env HOME)/.ros/ur5e_station/pick_log.csv" doc="with picking: the controller's append-only CSV of every pick attempt and every bottle that passed"/>
   <arg name="detection_backend" default="onnx" doc="with picking: onnx or ultralytics (see ur5e_controller detection.launch)"/>
   <arg name="detection_refiner" default="default" doc="with picking: the detector's second stage: default, none, or a weights file"/>
@@ -140,6 +141,7 @@
     <arg name="horizon" value="$(arg horizon)"/>
     <arg name="seed" value="$(arg controller_seed)"/>
     <arg name="home_joints" value="$(arg home_joints)"/>
+    <arg name="prediction" value="$(arg prediction)"/>
     <arg name="follow_correction" value="$(arg follow_correction)"/>
     <arg name="pick_log" value="$(arg pick_log)"/>
     <arg name="camera_mount_file" value="$(arg camera_mount_file)"/>

@@ -29,6 +29,7 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
+from .adapt import PassLedger, reason
 from .tracking import CameraModel, Track
 from .tracking import config as tcfg
 
@@ -282,6 +283,15 @@ class PickPlanner:
         # follow grasps sooner, and a guess too long would put every fast bottle out of reach)
         self.expected_horizon = self.fixed_horizon if self.fixed_horizon > 0 else (2.2 if strategy == "wait" else 1.2)
 
+    def set_strategy(self, strategy: str):
+        """Switch wait <-> follow (pick.strategy auto); the horizon guess starts again."""
+        if strategy not in ("wait", "follow"):
+            raise ValueError(f"strategy must be wait or follow, got {strategy!r}")
+        if strategy != self.strategy:
+            self.strategy = strategy
+            if self.fixed_horizon <= 0:
+                self.expected_horizon = 2.2 if strategy == "wait" else 1.2
+
     @property
     def contact_lead(self) -> float:
         """s between the pads touching a centred lip and the end of a full close."""
@@ -373,6 +383,32 @@ class PickPlanner:
         return PickGoal(track.id, np.asarray(pred.position, float), arrival, h, plan.duration,
                         max_duration=h - self.close_lead - 0.02, close_gripper_time=close, method=pred.method)
 
+    def feasible(self, q_now, lip: np.ndarray, velocity: np.ndarray) -> bool:
+        """Could a pick be planned now, from q_now, of a lip at `lip` now moving at the constant
+        `velocity` (the belt's)? The goal's own checks (wait: the horizon loop, the reach of
+        approach, grasp and lift; follow: the follow plan, from now + margin), without a track:
+        the observation pose's reach analysis (adapt.plan_view)."""
+        from ur5e_motion.follow import FollowConfig, plan_follow
+        from ur5e_motion.trajectory import PlanningError
+
+        lip, v = np.asarray(lip, float), np.asarray(velocity, float)
+        try:
+            if self.strategy == "follow":
+                cfg = self.follow_cfg or FollowConfig()
+                contact, _ = cfg.close_timing(self.closing_time, self.stroke, self.lip_d)
+                plan_follow(self.planner, q_now, lip, 0.0, v, self.margin, contact, cfg, max_duration=self.max_horizon)
+                return True
+            h = self.expected_horizon
+            for _ in range(4):
+                plan = self.planner.plan_pick(q_now, lip + v * h)
+                need = plan.duration + self.margin + self.close_lead
+                if abs(need - h) < 0.03:
+                    break
+                h = need
+            return h <= self.max_horizon and self.reachable(lip + v * h, q_now)
+        except PlanningError:
+            return False
+
     def reachable(self, lip: np.ndarray, q_now) -> bool:
         from ur5e_motion.trajectory import PlanningError
 
@@ -390,7 +426,7 @@ class PickPlanner:
 def choose_auto(perception: Perception, picker: PickPlanner, now: float, q_now, rng: np.random.Generator,
                 done: set, lookahead: Optional[float] = None, min_hits: int = 6,
                 slack: float = 0.5, min_fresh_hits: int = 3, max_age: float = 0.15,
-                passed: Optional[Dict[str, int]] = None) -> Optional[Track]:
+                passed: Optional[Dict[str, int]] = None, ledger: Optional[PassLedger] = None) -> Optional[Track]:
     """A random confirmed, not yet attempted track whose lip will be reachable `lookahead` s from
     now (default: the picker's last horizon, the time a pick takes to get there), detected at
     least `min_fresh_hits` times since the camera came back from the last pick and in a frame of
@@ -398,9 +434,19 @@ def choose_auto(perception: Perception, picker: PickPlanner, now: float, q_now, 
     seen since, or seen once or twice) is not chosen: the pick's fingers may have pushed that
     bottle, and a pushed bottle's new detections are a new track while the old one coasts on
     where it was (0 disables the check). `passed`, if given, counts the confirmed tracks passed
-    over by why: "attempted", "few hits", "not seen again", "out of reach"."""
+    over by why: "attempted", "few hits", "not seen again", "out of reach"; `ledger`, if given,
+    gets each passed-over track's reason (adapt.REASONS) with its figures."""
+    note = ledger.note if ledger is not None else (lambda tid, r: None)
     if not perception.ready or not perception.fresh(now):  # the belt's motion not settled yet (start-up), or
-        return None                                         # no frame since the arm came back
+        if ledger is not None:                              # no frame since the arm came back
+            b = perception.belt
+            if not perception.ready:
+                r = reason("settling", f"{b.span:.2f} s of track history at {b.speed:.3f} m/s" if b is not None and b.valid
+                           else "no valid belt velocity yet")
+            else:
+                r = reason("no_frame", f"the newest is {now - perception.last_stamp:.2f} s old")
+            ledger.note_all([t.id for t in perception.confirmed() if t.id not in done], r)
+        return None
     if lookahead is None:
         lookahead = picker.expected_horizon
     cands = []
@@ -409,16 +455,24 @@ def choose_auto(perception: Perception, picker: PickPlanner, now: float, q_now, 
     def skip(why: str):
         passed[why] = passed.get(why, 0) + 1
 
+    speed = perception.belt.speed if perception.belt is not None else math.nan
     for t in perception.confirmed():
         if t.id in done:
             skip("attempted")
             continue
         if t.hits < min_hits:
             skip("few hits")
+            note(t.id, reason("few_hits", f"{t.hits} of the {min_hits} a pick needs"))
             continue
-        if min_fresh_hits > 0 and (perception.fresh_hits(t) < min_fresh_hits
-                                   or perception.last_stamp - t.last_seen > max_age):
+        fresh = perception.fresh_hits(t)
+        if min_fresh_hits > 0 and (fresh < min_fresh_hits or perception.last_stamp - t.last_seen > max_age):
             skip("not seen again")
+            age = perception.last_stamp - t.last_seen
+            if fresh < min_fresh_hits:
+                note(t.id, reason("few_fresh", f"{fresh} since the camera came back (a pick needs {min_fresh_hits})"))
+            elif ledger is not None:  # out of view: it keeps the reason it had while in view
+                ledger.note(t.id, reason("few_fresh", f"not in the newest frames (last seen {age:.2f} s before)"),
+                            keep=True)
             continue
         # reachable where the pick will be, and still a little later (the goal's own horizon may
         # come out longer than the last one)
@@ -427,20 +481,28 @@ def choose_auto(perception: Perception, picker: PickPlanner, now: float, q_now, 
             cands.append(t)
         else:
             skip("out of reach")
+            where = (f"predicted at ({p.position[0]:.3f}, {p.position[1]:.3f}) in {lookahead:.2f} s" if p.ok
+                     else f"no prediction ({p.status})")
+            note(t.id, reason("reach", f"{where}, belt {speed:.3f} m/s, strategy {picker.strategy}"))
     if not cands:
         return None
-    return cands[int(rng.integers(len(cands)))]
+    chosen = cands[int(rng.integers(len(cands)))]
+    for t in cands:
+        if t is not chosen:
+            note(t.id, reason("not_chosen", f"one of {len(cands)} reachable, one bottle at a time, at random"))
+    return chosen
 
 
 def auto_goal(perception: Perception, picker: PickPlanner, now: float, q_now, rng: np.random.Generator,
-              done: set, tries: int = 4, reasons: Optional[list] = None, refused: Optional[dict] = None, **kw):
+              done: set, tries: int = 4, reasons: Optional[list] = None, refused: Optional[dict] = None,
+              ledger: Optional[PassLedger] = None, **kw):
     """Auto mode's pick: a random candidate of choose_auto whose pick goal can be made; candidates
     for which it cannot (NoGoal: the plan's own horizon puts it out of reach, say) are passed
-    over, not attempted, and may be chosen again later (their reasons appended to `reasons`, and
-    kept by track id in `refused`). Returns (track, goal) or None."""
+    over, not attempted, and may be chosen again later (their reasons appended to `reasons`, kept
+    by track id in `refused`, and noted in `ledger`). Returns (track, goal) or None."""
     skipped = set(done)
     for _ in range(tries):
-        t = choose_auto(perception, picker, now, q_now, rng, skipped, **kw)
+        t = choose_auto(perception, picker, now, q_now, rng, skipped, ledger=ledger, **kw)
         if t is None:
             return None
         try:
@@ -451,4 +513,6 @@ def auto_goal(perception: Perception, picker: PickPlanner, now: float, q_now, rn
                 reasons.append(str(e))
             if refused is not None:
                 refused[t.id] = str(e)
+            if ledger is not None:
+                ledger.note(t.id, reason("reach" if e.cause in ("reach", "timing") else "no_goal", str(e)))
     return None

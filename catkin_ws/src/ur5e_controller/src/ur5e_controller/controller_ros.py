@@ -39,7 +39,7 @@ import math
 import os
 import threading
 import time
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from typing import Optional
 
 import actionlib
@@ -64,7 +64,7 @@ from ur5e_station_msgs.msg import (
     TrackedBottle,
     TrackedBottleArray,
 )
-from ur5e_station_msgs.srv import PickTrack, PickTrackResponse
+from ur5e_station_msgs.srv import MoveToJoints, PickTrack, PickTrackResponse
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ur5e_calibration.check_ros import CalibrationChecker
@@ -77,6 +77,7 @@ from ur5e_motion.ros import conversions as cv
 from ur5e_motion.ros.action_client import SimpleActionClient
 from ur5e_motion.ros.params import PrivateParams
 
+from .adapt import PassLedger, StrategyChooser, plan_view
 from .controller import FollowCorrection, NoGoal, Perception, PickPlanner, at_pose, auto_goal
 from .cycle import PickCycle, Situation, State, Step
 from .drift import DriftConfig, DriftMonitor
@@ -108,7 +109,9 @@ class ControllerNode:
         kin = UR5eKinematics.from_yaml(kin_file, tool=self.mcfg.tool_transform())
         limits = PlanningLimits.from_yaml(paths["planning_limits"], paths["hardware_limits"])
         # another observation pose (the movement server gets the same): frames are used only there
-        home = parse_home_joints(p("home_joints", ""), limits)
+        home_param = p("home_joints", "auto")
+        self.view_auto = isinstance(home_param, str) and home_param.strip() == "auto"
+        home = parse_home_joints(home_param, limits)
         if home is not None:
             self.mcfg = dataclasses.replace(self.mcfg, home_joints=home)
         scale = p("velocity_scaling", 0.0, float)  # as the movement server's: the estimates must match its plans
@@ -127,6 +130,10 @@ class ControllerNode:
             raise RuntimeError(f"the camera's camera_info ({info_topic}) cannot be used: {e}") from e
         self.stamp_offset = p("camera_stamp_offset", 0.0, float)  # s added to every frame's stamp (exposure vs stamp)
         self.tcfg = tcfg.load(p("tracking_config", "", str) or None)  # tracking.yaml (it has nulls: no rosparam)
+        prediction = p("prediction", "", str)  # overrides tracking.yaml's prediction.method (auto: from the belt's shape)
+        if prediction:
+            self.tcfg.setdefault("prediction", {})["method"] = prediction
+            tcfg.make_predictor(self.tcfg)  # an unknown method fails here, at start, with the known ones
         self.perception = Perception(camera, self.tcfg, self.frame)
         # the camera's pose at the observation pose (home), where frames are used
         self.kin_tool0 = kin_tool0 = UR5eKinematics.from_yaml(kin_file)
@@ -140,17 +147,35 @@ class ControllerNode:
         home_srv = p("go_home_service", "movement/go_home", str)
         rospy.wait_for_service(home_srv, 60)
         self._go_home = rospy.ServiceProxy(home_srv, Trigger)
+        self._set_home = rospy.ServiceProxy(p("set_home_service", "movement/set_home", str), MoveToJoints)
         self._closing_param = p("closing_time_param", "/movement/gripper_closing_time", str)
         closing = rospy.get_param(self._closing_param, None)
         if closing is None:
             raise RuntimeError("the movement server has not published the gripper's closing time "
                                f"({self._closing_param})")
-        self.strategy = p("strategy", "wait", str)
-        if self.strategy not in ("wait", "follow"):
-            raise RuntimeError(f"~strategy must be wait or follow, got {self.strategy!r}")
-        self.picker = PickPlanner(self.planner, float(closing), p("stroke", 0.085, float), p("lip_diameter", 0.020, float),
+        self.strategy_param = p("strategy", "auto", str)
+        if self.strategy_param not in ("wait", "follow", "auto"):
+            raise RuntimeError(f"~strategy must be wait, follow or auto, got {self.strategy_param!r}")
+        stroke, lip_d = p("stroke", 0.085, float), p("lip_diameter", 0.020, float)
+        # auto: wait or follow from the measured belt speed and the measured closing time (adapt.py)
+        self.chooser = StrategyChooser(stroke, p("finger_width", 0.020, float), lip_d, p("strategy_up", 1.3, float),
+                                       p("strategy_down", 1.1, float))
+        self.strategy = self.chooser.strategy if self.strategy_param == "auto" else self.strategy_param
+        self.strategy_reason = "" if self.strategy_param == "auto" else f"{self.strategy} (set by the operator)"
+        self.picker = PickPlanner(self.planner, float(closing), stroke, lip_d,
                                   margin=p("horizon_margin", 0.35, float), fixed_horizon=p("horizon", 0.0, float),
                                   strategy=self.strategy, follow_cfg=FollowConfig.from_yaml(paths["motion"]))
+        # the observation pose for the measured belt (home_joints auto; adapt.plan_view)
+        self.q_default_home = np.asarray(self.mcfg.home_joints, float)
+        self.limits = limits
+        self.view_max_tilt = p("view_max_tilt_deg", 25.0, float)
+        self.view_min_window = p("view_min_window", 0.15, float)
+        self.view_replan = p("view_replan_fraction", 0.2, float)  # re-plan when the speed changes by this share
+        self.view_plan = None            # the last adapt.ViewPlan
+        self.view_text = "" if self.view_auto else "observation pose set by the operator (home_joints)"
+        self._view_due = None            # a ViewPlan to move to (auto mode)
+        self._stamps = deque(maxlen=31)  # the stamps of the frames used: the camera's rate
+        self.min_hits = self.min_hits_param = p("min_hits", 6, int)  # detections of a track before auto mode picks it
         self.place = (self.mcfg.place_frame, self.mcfg.place_xyz)
         # auto mode picks a bottle only once the camera has seen it again since the last pick
         self.min_fresh_hits = p("min_fresh_hits", 3, int)
@@ -172,6 +197,8 @@ class ControllerNode:
         self.attempts = self.successes = 0
         self._target_goal = None
         self._refused = {}               # track id -> why auto mode could not make its goal
+        self.ledger = PassLedger(p("quiet_period", 30.0, float))  # why each bottle passed (adapt.py)
+        self.passed_text = ""
         self._busy_spans = []            # [start, end] sim times the arm was picking (end None: now)
         # the robot, as the UR driver reports it (movement.RobotState)
         self.robot = RobotState(required=p("require_robot_state", True, bool))
@@ -373,6 +400,7 @@ class ControllerNode:
             self._correct_follow(stamp, pixels, T)  # moving towards a followed bottle: it may still be in view
             return  # the camera looks elsewhere while the arm picks
         with self._lock:
+            self._stamps.append(stamp)
             changes = self.perception.belt_changes
             tracks = self.perception.update(stamp, pixels, T)
             gone = [t for t in self.perception.gone if t.id not in self._done]
@@ -390,9 +418,7 @@ class ControllerNode:
                               "%.1f s of fresh tracks): picking waits until the estimate settles",
                               self.perception.belt.speed, self.perception.belt.span)
         for t in gone:
-            self._log("passed", stamp, track_id=t.id, reason=self._why_passed(t), frame=self.frame,
-                      pred_x=float(t.position[0]), pred_y=float(t.position[1]), pred_z=float(t.position[2]),
-                      predicted_time=float(t.last_seen))
+            self._passed(t)
         latency = d.latency + (time.perf_counter() - t0)
         self._publish_tracks(d, T, tracks, latency)
 
@@ -447,18 +473,31 @@ class ControllerNode:
         ok, msg = self.request(best)
         rospy.loginfo("controller: clicked bottle %d: %s", best, msg)
 
-    def _why_passed(self, t) -> str:
-        """Why a confirmed track left without a pick attempt."""
-        why = self._refused.pop(t.id, None)
-        if why:
-            return f"no pick goal could be made: {why}"
-        if self.mode != "auto":
-            return "not selected (manual mode)"
-        t0, t1 = t.created, t.last_seen
-        busy = sum(max(0.0, min(t1, e if e is not None else t1) - max(t0, b)) for b, e in self._busy_spans)
-        if t1 > t0 and busy >= 0.5 * (t1 - t0):
-            return f"the arm was busy with other picks for {busy:.1f} of the {t1 - t0:.1f} s it was tracked"
-        return "not chosen (one bottle at a time, at random, among the reachable ones)"
+    def _passed(self, t):
+        """A confirmed track left without a pick attempt: why (adapt.PassLedger), to the pick log
+        and ~pick_events (event "passed", cause the reason's key)."""
+        with self._lock:
+            spans = [list(sp) for sp in self._busy_spans]
+        r = self.ledger.passed(t.id, t.created, t.last_seen, spans, manual=self.mode != "auto")
+        self._refused.pop(t.id, None)
+        e = PickEvent(attempt=self.attempts, track_id=t.id, event="passed", success=False, cause=r.key, reason=r.text)
+        e.header.stamp = rospy.Time.from_sec(t.last_seen)
+        e.header.frame_id = self.frame
+        e.predicted = Point(*map(float, t.position))
+        e.predicted_time = float(t.last_seen)
+        self.pub_events.publish(e)
+        self._log("passed", t.last_seen, track_id=t.id, cause=r.key, reason=r.text, frame=self.frame,
+                  pred_x=float(t.position[0]), pred_y=float(t.position[1]), pred_z=float(t.position[2]),
+                  predicted_time=float(t.last_seen))
+
+    def camera_rate(self) -> float:
+        """Hz of the frames used (at the observation pose), from their stamps; 0 before 10 frames."""
+        with self._lock:
+            st = list(self._stamps)
+        if len(st) < 10 or st[-1] <= st[0]:
+            return 0.0
+        dt = np.diff(st)
+        return float(1.0 / np.median(dt[dt > 0])) if np.any(dt > 0) else 0.0
 
     def _log(self, kind, stamp, **fields):
         try:
@@ -621,13 +660,23 @@ class ControllerNode:
         if tid is None:
             q = self.joints()
             reasons, passed = [], {}
+            if self._adapt(now, q):  # moved to a new observation pose (or tried): look again from there
+                self.cycle.done(Step.PICK, True, "", "a new observation pose", rospy.get_time())
+                return
             with self._lock:
                 chosen = auto_goal(self.perception, self.picker, now, q, self.rng, self._done, reasons=reasons,
-                                   refused=self._refused, min_fresh_hits=self.min_fresh_hits, passed=passed)
+                                   refused=self._refused, min_fresh_hits=self.min_fresh_hits, passed=passed,
+                                   ledger=self.ledger, min_hits=self.min_hits)
             tid = chosen[0].id if chosen is not None else None
             passed.pop("attempted", None)
             if chosen is None:
                 self.cycle.done(Step.PICK, True, "", "nothing to pick", rospy.get_time())
+                summary = self.ledger.summary(rospy.get_time())
+                if summary != self.passed_text:
+                    if summary and summary.split(";")[1:] != self.passed_text.split(";")[1:]:
+                        rospy.logwarn_throttle(30, "controller: %s", summary)
+                    self.passed_text = summary
+                    self._publish_status()
                 if not reasons and passed:
                     rospy.loginfo_throttle(10, "controller: no bottle to choose; tracks passed over: %s" % ", ".join(
                         f"{n} {why}" for why, n in sorted(passed.items())))
@@ -637,6 +686,8 @@ class ControllerNode:
                     # each refusal planned a pick (ms) under the perception lock: do not spin on them
                     time.sleep(0.2)
                 return
+        self.ledger.attempted(rospy.get_time(), tid)
+        self.passed_text = ""
         with self._lock:
             self._busy = True
             self._busy_spans = [sp for sp in self._busy_spans if sp[1] is None or sp[1] > rospy.get_time() - 120]
@@ -656,6 +707,85 @@ class ControllerNode:
             if self.cycle.state == State.STOPPED:
                 self.mode = "manual"  # a stop turns auto mode off, whoever saw it first
             self._publish_status()
+
+    # ================================================================ the belt it sees
+    def _adapt(self, now: float, q) -> bool:
+        """Auto mode's setup from the measured belt (adapt.py): the strategy (strategy auto), the
+        predictor's choice (prediction auto, logged), the observation pose (home_joints auto).
+        True if this turn moved the arm (or tried to) to a new observation pose."""
+        with self._lock:
+            per = self.perception
+            ready, belt = per.ready and per.fresh(now), per.belt
+            pred = per.predictor
+            tracks = [np.asarray(t.position, float) for t in per.confirmed() if t.last_seen == per.last_stamp]
+        if getattr(pred, "changed", False):
+            pred.changed = False
+            rospy.loginfo("controller: prediction %s: %s", pred.choice, pred.reason)
+            self._event("note", None, True, "setup", f"prediction {pred.choice}: {pred.reason}")
+            self._publish_status()
+        if not ready or belt is None or not belt.valid:
+            return False
+        speed = float(belt.speed)
+        changed = False
+        if self.strategy_param == "auto" and self.chooser.update(speed, self.picker.closing_time):
+            with self._lock:
+                self.picker.set_strategy(self.chooser.strategy)
+            self.strategy = self.chooser.strategy
+            changed = True
+            rospy.loginfo("controller: strategy %s", self.chooser.reason)
+            self._event("note", None, True, "setup", f"strategy {self.chooser.reason}")
+        if self.strategy_param == "auto":
+            self.strategy_reason = self.chooser.reason
+        if not self.view_auto or not tracks:
+            if changed:
+                self._publish_status()
+            return False
+        T_tool0_cam = np.linalg.inv(self.kin_tool0.fk(self.mcfg.home_joints)) @ self.T_home_cam
+        vp = self.view_plan
+        if vp is None or changed or abs(speed - vp.speed) > self.view_replan * max(vp.speed, 1e-3):
+            rate = self.camera_rate()
+            if rate <= 0:
+                return False
+            p0 = np.mean(tracks, axis=0)
+            t0 = time.perf_counter()
+            try:
+                vp = plan_view(self.picker, self.kin_tool0, self.q_default_home, T_tool0_cam, per.camera, per.lip_z,
+                               p0, belt.velocity, rate, min_hits=self.min_hits_param, min_window=self.view_min_window,
+                               max_tilt_deg=self.view_max_tilt, limits=self.limits)
+            except ValueError as e:
+                rospy.logwarn_throttle(30, "controller: no observation pose for this belt: %s", e)
+                return False
+            self.view_plan = vp
+            self.view_text = vp.reason
+            self.min_hits = vp.min_hits
+            (rospy.loginfo if vp.ok else rospy.logwarn)("controller: observation pose for the measured belt (%.1f s to "
+                                                        "plan): %s", time.perf_counter() - t0, vp.reason)
+            self._event("note", None, vp.ok, "setup" if vp.ok else "camera", f"observation pose: {vp.reason}")
+            if float(np.max(np.abs(vp.joints - np.asarray(self.mcfg.home_joints)))) > 0.005:
+                self._view_due = vp
+            self._publish_status()
+        if self._view_due is None or self.mode != "auto":
+            return False
+        vp, self._view_due = self._view_due, None
+        self.message = f"moving to the observation pose for {vp.speed:.2f} m/s ({vp.tilt_deg:g} deg upstream)"
+        self._publish_status()
+        try:
+            r = self._set_home(joints=list(map(float, vp.joints)), name=f"observation pose for {vp.speed:.2f} m/s")
+            ok, why = r.success, r.message
+        except rospy.ServiceException as e:
+            ok, why = False, f"the movement server's set_home failed: {e}"
+        if ok:
+            with self._lock:
+                self.mcfg = dataclasses.replace(self.mcfg, home_joints=np.asarray(vp.joints, float))
+                self.T_home_cam = self.kin_tool0.fk(self.mcfg.home_joints) @ T_tool0_cam
+                self.checker.home = np.asarray(vp.joints, float)
+            rospy.loginfo("controller: at the observation pose for %.3f m/s", vp.speed)
+            self.message = f"at the observation pose for {vp.speed:.2f} m/s"
+        else:
+            rospy.logwarn("controller: could not move to the new observation pose (kept the old): %s", why)
+            self.message = f"kept the observation pose: {why}"
+        self._publish_status()
+        return True
 
     # ================================================================ calibration
     def _run_check(self):
@@ -864,9 +994,23 @@ class ControllerNode:
                              message=self.message, attempts=self.attempts, successes=self.successes,
                              strategy=self.strategy, robot_ok=stopped is None, robot=stopped or timed or "running",
                              speed_scaling=scaling, holding=bool(self.holding()),
-                             calibration=getattr(self, "calibration_text", ""))
+                             calibration=getattr(self, "calibration_text", ""), setup=self.setup_text(),
+                             passed=getattr(self, "passed_text", ""))
         s.header.stamp = rospy.Time.now()
         self.pub_status.publish(s)
+
+    def setup_text(self) -> str:
+        """What the controller chose from the belt it sees, and why (~status.setup; the panel)."""
+        parts = []
+        if getattr(self, "strategy_reason", ""):
+            parts.append(f"strategy {self.strategy_reason}")
+        pred = getattr(getattr(self, "perception", None), "predictor", None)
+        if pred is not None:
+            parts.append(f"prediction {pred.choice}: {pred.reason}" if hasattr(pred, "choice") else
+                         f"prediction {pred.name} (tracking.yaml)")
+        if getattr(self, "view_text", ""):
+            parts.append(self.view_text)
+        return "; ".join(parts)
 
     def _publish_tracks(self, d: LipDetections, T_base_cam, tracks, latency):
         cam = self.perception.camera

@@ -239,6 +239,7 @@ class MovementServer:
         self.server = _ActionServer("movement", MovementAction, self._goal_cb, self._cancel_cb, auto_start=False)
         rospy.Service("~go_home", Trigger, self._srv_home)
         rospy.Service("~move_to_joints", MoveToJoints, self._srv_move_to_joints)
+        rospy.Service("~set_home", MoveToJoints, self._srv_set_home)
         threading.Thread(target=self._executor, daemon=True, name="movement_executor").start()
         self.server.start()
         rospy.loginfo("movement: ready (planning frame %s, home %s, gripper %s)", self.plan_frame,
@@ -884,6 +885,23 @@ class MovementServer:
         if np.any(q < self.limits.lower - 1e-9) or np.any(q > self.limits.upper + 1e-9):
             return MoveToJointsResponse(success=False, message="joints outside the planning limits")
         ok, msg, dur = self._move_joints(q, (req.name or "move to joints")[:60])
+        return MoveToJointsResponse(success=ok, message=msg, duration=dur)
+
+    def _srv_set_home(self, req):
+        """Make `joints` the observation pose (where go_home, picks and places return) and move the
+        arm there; the old one stays if the move fails (the controller's home_joints auto)."""
+        q = np.asarray(req.joints, float)
+        try:
+            q = parse_home_joints(list(q), self.limits)
+        except MotionError as e:
+            return MoveToJointsResponse(success=False, message=str(e))
+        if q is None:
+            return MoveToJointsResponse(success=False, message="6 joint positions needed, got none")
+        ok, msg, dur = self._move_joints(q, (req.name or "new observation pose")[:60])
+        if ok:
+            self.cfg = dataclasses.replace(self.cfg, home_joints=q)
+            self.planner.cfg = self.cfg
+            rospy.loginfo("movement: the observation pose is now %s (%s)", np.round(q, 4).tolist(), req.name or "set_home")
         return MoveToJointsResponse(success=ok, message=msg, duration=dur)
 
     def _move_joints(self, q1, what: str):

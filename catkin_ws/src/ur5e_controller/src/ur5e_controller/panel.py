@@ -108,6 +108,11 @@ if QtWidgets is not None:
             self.stop.clicked.connect(lambda: self._say(*(self.on_stop() if self.on_stop else (False, "no stop service"))))
             self.robot = QtWidgets.QLabel("robot: ?")
             self.robot.setObjectName("robot")
+            # what the controller chose from the belt it sees (strategy, prediction, observation pose), and why
+            self.setup = QtWidgets.QLabel("")
+            self.setup.setObjectName("setup")
+            self.setup.setWordWrap(True)
+            self.setup.setStyleSheet("QLabel { color: #555; }")
             row = QtWidgets.QHBoxLayout()
             row.addWidget(self.stop)
             row.addWidget(self.auto)
@@ -121,6 +126,7 @@ if QtWidgets is not None:
             lay.addWidget(self.progress)
             lay.addLayout(row)
             lay.addWidget(self.message)
+            lay.addWidget(self.setup)
             self.image_ready.connect(self.image.show_image)
             self.status_ready.connect(self._status)
             self.last_pick: Optional[int] = None
@@ -143,7 +149,7 @@ if QtWidgets is not None:
 
         def _status(self, st):
             """st: dict with mode, state, target_id, progress, message, attempts, successes, and
-            (optional) strategy, robot_ok, robot, speed_scaling, holding."""
+            (optional) strategy, robot_ok, robot, speed_scaling, holding, setup, passed."""
             self.state.setText(f"{st['mode']} | {st['state']}" + (f" | bottle {st['target_id']}" if st["target_id"] else "")
                                + f" | picked {st['successes']} of {st['attempts']}"
                                + (f" | strategy {st['strategy']}" if st.get("strategy") else "")
@@ -157,6 +163,8 @@ if QtWidgets is not None:
             self.progress.setFormat(f"%v/5 {PROGRESS_TEXT.get(int(st['progress']), '')}")
             if st.get("message"):
                 self.message.setText(st["message"])
+            if "setup" in st:
+                self.setup.setText("\n".join(x for x in (st.get("setup", "").replace("; ", "\n"), st.get("passed", "")) if x))
             self.auto.blockSignals(True)
             self.auto.setChecked(st["mode"] == "auto")
             self.auto.blockSignals(False)

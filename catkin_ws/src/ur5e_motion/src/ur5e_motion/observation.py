@@ -22,10 +22,11 @@ from .kinematics import UR5eKinematics
 
 
 def parse_home_joints(value, limits: Optional[PlanningLimits] = None) -> Optional[np.ndarray]:
-    """An observation pose from a parameter: None or "" (or an empty list) -> None (use
-    motion.yaml's); else 6 finite joint positions (rad), a list or its yaml text, inside
-    `limits` if given. MotionError saying what is wrong otherwise."""
-    if value is None or (isinstance(value, str) and not value.strip()):
+    """An observation pose from a parameter: None, "", "auto" (or an empty list) -> None (use
+    motion.yaml's; with "auto" the controller then chooses one for the belt it measures:
+    ur5e_controller.adapt.plan_view); else 6 finite joint positions (rad), a list or its yaml
+    text, inside `limits` if given. MotionError saying what is wrong otherwise."""
+    if value is None or (isinstance(value, str) and value.strip() in ("", "auto")):
         return None
     if isinstance(value, str):
         try:

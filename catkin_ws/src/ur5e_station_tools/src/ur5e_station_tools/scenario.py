@@ -8,9 +8,14 @@
     bottles: {spacing: 0.05, spacing_jitter: 0.0, lateral_jitter: 0.02, colors: random}
     camera: {width: 640, height: 480, rate: 15, mount_tilt_deg: 0}
     gripper: {closing_time: 0.85}
-    pick: {mode: auto, strategy: wait, horizon: 0, home_joints: null, follow_correction: false,
-           resume_after_stop: null}
-                             # home_joints null: motion.yaml's observation pose; follow_correction: a
+    pick: {mode: auto, strategy: auto, prediction: auto, horizon: 0, home_joints: auto,
+           follow_correction: false, resume_after_stop: null}
+                             # strategy auto: wait or follow from the measured belt speed (or fix it:
+                             # wait | follow); prediction auto: the arc predictor when the tracks
+                             # curve, else constant velocity (or fix it: constant_velocity | arc |
+                             # trajectory_analog | belt_motion); home_joints auto: the observation
+                             # pose the controller computes for the measured belt (or fix it:
+                             # default, motion.yaml's, or 6 joint positions); follow_correction: a
                              # follow corrected in flight from the wrist camera; resume_after_stop: s
                              # after the controller stopped (a protective stop, the program stopped)
                              # that the runner, as the operator, unlocks, plays and turns auto on
@@ -56,8 +61,8 @@ DEFAULTS: Dict[str, Any] = {
     "bottles": {"spacing": 0.05, "spacing_jitter": 0.0, "lateral_jitter": 0.02, "colors": "random"},
     "camera": {"width": 640, "height": 480, "rate": 15.0, "mount_tilt_deg": 0.0},
     "gripper": {"closing_time": 0.85},
-    "pick": {"mode": "auto", "strategy": "wait", "horizon": 0.0, "home_joints": None, "follow_correction": False,
-             "resume_after_stop": None},
+    "pick": {"mode": "auto", "strategy": "auto", "prediction": "auto", "horizon": 0.0, "home_joints": "auto",
+             "follow_correction": False, "resume_after_stop": None},
     "faults": {"camera_dropout": [], "camera_latency": [], "gripper_slow": [], "lighting": [], "nudge": [],
                "kill_detector": [], "protective_stop": [], "program_stop": [], "speed_slider": [], "camera_bump": []},
     "calibration": {"check_at_start": False, "check_every_s": 0.0, "check_every_picks": 0, "recalibrate": False,
@@ -82,7 +87,8 @@ ROBOT_FAULTS = ("protective_stop", "program_stop", "speed_slider")   # the real-
 MODES = ("auto", "manual")
 # wait: the arm waits at the grasp pose for the bottle (the original's); follow: it matches the
 # bottle's velocity and grasps moving with it
-STRATEGIES = ("wait", "follow")
+STRATEGIES = ("auto", "wait", "follow")
+PREDICTIONS = ("auto", "constant_velocity", "arc", "trajectory_analog", "belt_motion")
 
 
 class ScenarioError(ValueError):
@@ -156,11 +162,15 @@ def validate(raw: dict) -> dict:
     _num(s, "pick.horizon", 0.0, 30.0)
     if not isinstance(s["pick"]["follow_correction"], bool):
         raise ScenarioError(f"'pick.follow_correction' must be true or false, got {s['pick']['follow_correction']!r}")
+    if s["pick"]["prediction"] not in PREDICTIONS:
+        raise ScenarioError(f"'pick.prediction' must be one of {PREDICTIONS}, got {s['pick']['prediction']!r}")
     hj = s["pick"]["home_joints"]
-    if hj is not None:
+    if hj is None:
+        s["pick"]["home_joints"] = hj = "auto"
+    if hj not in ("auto", "default"):
         if not (isinstance(hj, list) and len(hj) == 6 and all(
                 isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in hj)):
-            raise ScenarioError(f"'pick.home_joints' must be null or 6 joint positions (rad), got {hj!r}")
+            raise ScenarioError(f"'pick.home_joints' must be auto, default or 6 joint positions (rad), got {hj!r}")
         s["pick"]["home_joints"] = [float(v) for v in hj]
     r = s["pick"]["resume_after_stop"]
     if r is not None:
@@ -309,14 +319,15 @@ def pick_launch_args(s: dict) -> Dict[str, Any]:
     """The picking arguments of station.launch (the controller side) for this scenario."""
     cal = s["calibration"]
     args = {"picking": True, "mode": s["pick"]["mode"], "strategy": s["pick"]["strategy"],
+            "prediction": s["pick"]["prediction"],
             "horizon": s["pick"]["horizon"], "controller_seed": s["seed"],
             "follow_correction": s["pick"]["follow_correction"],
             "check_at_start": cal["check_at_start"], "check_every_s": cal["check_every_s"],
             "check_every_picks": cal["check_every_picks"], "recalibrate_on_failure": cal["recalibrate"],
             "drift_monitor": cal["drift_monitor"]}
     hj = s["pick"]["home_joints"]
-    if hj is not None:  # else the launch file's default: motion.yaml's
-        args["home_joints"] = "[" + ", ".join(repr(v) for v in hj) + "]"
+    args["home_joints"] = {"auto": "auto", "default": ""}.get(hj) if isinstance(hj, str) else \
+        "[" + ", ".join(repr(v) for v in hj) + "]"
     return args
 
 

@@ -68,4 +68,6 @@ def make_predictor(cfg: dict, method: Optional[str] = None) -> Predictor:
     method = method or p.get("method", "constant_velocity")
     if method not in PREDICTORS:
         raise ValueError(f"unknown prediction method {method!r}; known: {sorted(PREDICTORS)}")
+    if method == "auto":  # the shape decides between these two, each with its own section's parameters
+        return PREDICTORS["auto"](constant_velocity=p.get("constant_velocity"), arc=p.get("arc"), **(p.get("auto", {}) or {}))
     return PREDICTORS[method](**(p.get(method, {}) or {}))

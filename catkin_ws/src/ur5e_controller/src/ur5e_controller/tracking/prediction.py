@@ -491,4 +491,55 @@ class ArcPredictor(Predictor):
         return Prediction(pos, T, T - t_last, self.name, OK, True, {"radius": r, "centre": m.centre.copy(), "omega": m.omega})
 
 
-PREDICTORS = {c.name: c for c in (ConstantVelocityPredictor, TrajectoryAnalogPredictor, ArcPredictor, BeltMotionPredictor)}
+class AutoPredictor(Predictor):
+    """``prediction: auto``: the belt's observed shape picks the predictor. The tracks' paths are
+    fitted with concentric circles (ArcPredictor's fit, every refit_period s); when `confirm` fits
+    in a row find a curve (radius at most max_radius m, rms residual at most max_rms m) the arc
+    predictor is used, when `confirm` fits in a row find none (a straight belt: no fit, or a radius
+    beyond max_radius) constant velocity is. `choice` and `reason` say which and why; `changed`
+    is set when the choice changes (the controller logs it and clears it).
+
+    max_radius 3 m: a straight belt's noisy tracks fit radii of tens of metres or none at all,
+    the station's arcs are 0.6 m; over a 0.3 m view a 3 m arc departs 4 mm from its chord, about
+    what constant velocity's prediction tolerates (docs/tracking.md)."""
+
+    name = "auto"
+
+    def __init__(self, constant_velocity: Optional[dict] = None, arc: Optional[dict] = None, max_radius: float = 3.0,
+                 max_rms: float = 0.004, confirm: int = 2):
+        super().__init__()
+        self.cv = ConstantVelocityPredictor(**(constant_velocity or {}))
+        self.arc = ArcPredictor(**(arc or {}))
+        self.arc._cv = self.cv  # the arc's own fallback (before its first fit) is the same predictor
+        self.max_radius, self.max_rms, self.confirm = float(max_radius), float(max_rms), int(confirm)
+        self.choice = "constant_velocity"
+        self.reason = "constant velocity until the tracks' paths are fitted"
+        self.changed = False
+        self._fits = self._votes = 0
+        self._vote = None
+
+    def update(self, tracks=(), belt=None, stamp=None):
+        super().update(tracks, belt, stamp)
+        fitted_before = self.arc._last_fit
+        self.arc.update(tracks, belt, stamp)  # updates self.cv too
+        if self.arc._last_fit == fitted_before:
+            return
+        m = self.arc.model
+        curved = m is not None and m.radius <= self.max_radius and m.rms <= self.max_rms
+        vote = "arc" if curved else "constant_velocity"
+        self._votes = self._votes + 1 if vote == self._vote else 1
+        self._vote = vote
+        if vote != self.choice and self._votes >= self.confirm:
+            self.choice, self.changed = vote, True
+            self.reason = (f"the tracks' paths curve: radius {m.radius:.3f} m about ({m.centre[0]:.3f}, "
+                           f"{m.centre[1]:.3f}), rms {1000 * m.rms:.1f} mm over {m.n_tracks} tracks: arc" if curved else
+                           "the tracks' paths are straight (" + (f"radius {m.radius:.1f} m, rms {1000 * m.rms:.1f} mm"
+                                                                   if m is not None else self.arc.reason)
+                           + "): constant velocity")
+
+    def predict(self, track, horizon=None, stamp=None) -> Prediction:
+        return (self.arc if self.choice == "arc" else self.cv).predict(track, horizon, stamp)
+
+
+PREDICTORS = {c.name: c for c in (ConstantVelocityPredictor, TrajectoryAnalogPredictor, ArcPredictor, BeltMotionPredictor,
+                                  AutoPredictor)}

@@ -161,8 +161,13 @@ def idf1(frames: Sequence[Frame], truth: Sequence[TruthSample], camera, max_dist
 
 
 def passed_class(why: str) -> str:
-    """The kind of a controller's "passed" reason (its text without the numbers)."""
-    for prefix, k in (("no pick goal could be made", "no pick goal could be made"),
+    """The kind of a controller's "passed" reason (its text without the numbers: adapt.REASONS)."""
+    from ur5e_controller.adapt import REASONS
+
+    for words in REASONS.values():
+        if why.startswith(words):
+            return words
+    for prefix, k in (  # logs from before the reasons of adapt.py("no pick goal could be made", "no pick goal could be made"),
                       ("not selected", "not selected (manual mode)"), ("the arm was busy", "the arm was busy"),
                       ("not chosen", "not chosen")):
         if why.startswith(prefix):
