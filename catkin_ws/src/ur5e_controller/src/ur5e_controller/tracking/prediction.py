@@ -499,19 +499,27 @@ class AutoPredictor(Predictor):
     beyond max_radius) constant velocity is. `choice` and `reason` say which and why; `changed`
     is set when the choice changes (the controller logs it and clears it).
 
-    max_radius 3 m: a straight belt's noisy tracks fit radii of tens of metres or none at all,
-    the station's arcs are 0.6 m; over a 0.3 m view a 3 m arc departs 4 mm from its chord, about
-    what constant velocity's prediction tolerates (docs/tracking.md)."""
+    A curve must also explain the paths better than straight lines do: the arc fit's rms at most
+    line_ratio (0.5) x the rms of a straight line fitted to each track's own points. A straight
+    belt seen through a slightly imperfect calibration bends its tracks by a millimetre or so, and
+    concentric circles of large radius fit that bend as well as lines do (on default.yaml a
+    radius of 1.86 m with 1.4 mm rms was taken for a curve before this test); a 0.6 m arc over
+    the 0.3 m view departs 19 mm from its chord and no line comes near it.
+
+    max_radius 3 m: the station's arcs are 0.6 m; over a 0.3 m view a 3 m arc departs 4 mm from
+    its chord, about what constant velocity's prediction tolerates (docs/tracking.md)."""
 
     name = "auto"
 
     def __init__(self, constant_velocity: Optional[dict] = None, arc: Optional[dict] = None, max_radius: float = 3.0,
-                 max_rms: float = 0.004, confirm: int = 2):
+                 max_rms: float = 0.004, confirm: int = 2, line_ratio: float = 0.5):
         super().__init__()
         self.cv = ConstantVelocityPredictor(**(constant_velocity or {}))
         self.arc = ArcPredictor(**(arc or {}))
         self.arc._cv = self.cv  # the arc's own fallback (before its first fit) is the same predictor
         self.max_radius, self.max_rms, self.confirm = float(max_radius), float(max_rms), int(confirm)
+        self.line_ratio = float(line_ratio)
+        self.line_rms = math.nan
         self.choice = "constant_velocity"
         self.reason = "constant velocity until the tracks' paths are fitted"
         self.changed = False
@@ -526,16 +534,40 @@ class AutoPredictor(Predictor):
             return
         m = self.arc.model
         curved = m is not None and m.radius <= self.max_radius and m.rms <= self.max_rms
+        if curved:
+            self.line_rms = self._line_rms(tracks, stamp if stamp is not None else m.stamp)
+            curved = m.rms <= self.line_ratio * self.line_rms
         vote = "arc" if curved else "constant_velocity"
         self._votes = self._votes + 1 if vote == self._vote else 1
         self._vote = vote
         if vote != self.choice and self._votes >= self.confirm:
             self.choice, self.changed = vote, True
             self.reason = (f"the tracks' paths curve: radius {m.radius:.3f} m about ({m.centre[0]:.3f}, "
-                           f"{m.centre[1]:.3f}), rms {1000 * m.rms:.1f} mm over {m.n_tracks} tracks: arc" if curved else
-                           "the tracks' paths are straight (" + (f"radius {m.radius:.1f} m, rms {1000 * m.rms:.1f} mm"
+                           f"{m.centre[1]:.3f}), rms {1000 * m.rms:.1f} mm over {m.n_tracks} tracks (straight lines: "
+                           f"{1000 * self.line_rms:.1f} mm): arc" if curved else
+                           "the tracks' paths are straight (" + (f"an arc of radius {m.radius:.2f} m fits with rms "
+                                                                   f"{1000 * m.rms:.1f} mm, lines with "
+                                                                   f"{1000 * self.line_rms:.1f} mm"
                                                                    if m is not None else self.arc.reason)
                            + "): constant velocity")
+
+    def _line_rms(self, tracks, stamp: float) -> float:
+        """rms (m) of the confirmed tracks' points (the arc fit's window) about a straight line
+        fitted to each track's own points."""
+        res = []
+        for tr in tracks:
+            if not tr.confirmed:
+                continue
+            _, p = tr.measured_arrays(since=stamp - self.arc.window)
+            if len(p) < 3:
+                continue
+            q = p[:, :2] - p[:, :2].mean(axis=0)
+            _, _, vt = np.linalg.svd(q, full_matrices=False)
+            res.append(q @ vt[1])  # distances across the track's principal direction
+        if not res:
+            return math.nan
+        r = np.concatenate(res)
+        return float(np.sqrt(np.mean(r * r)))
 
     def predict(self, track, horizon=None, stamp=None) -> Prediction:
         return (self.arc if self.choice == "arc" else self.cv).predict(track, horizon, stamp)
