@@ -20,8 +20,10 @@ from .arm import ArmController, GoalOutcome
 from .belt import BeltDrive
 from .bottles import BinRegion, BottleRegistry
 from .camera import CameraIntrinsics, Lighting, SimCamera
+from .errors import ModelError
 from .faults import Fault, FaultInjector
 from .gripper import GripperSim
+from .layout_check import belt_conflicts
 from .render import InProcessRenderer, ProcessRenderer
 
 ARM_JOINTS = (
@@ -111,6 +113,12 @@ class Simulation:
                               friction=cfg.belt_friction, acceleration=cfg.belt_acceleration)
         self.belt.set_speed(cfg.belt_speed, immediate=True)
         bin_p, _ = self.robot.link_pose(P + "dropoff_bin_link")
+        conflicts = belt_conflicts(self.belt_path, self.robot.link_pose(P + "base_link")[0], bin_p)
+        if conflicts:
+            pb.disconnect(physicsClientId=cid)
+            raise ModelError(f"this belt ({cfg.belt_shape}, {cfg.belt_length} m long"
+                             + (f", radius {cfg.belt_radius} m" if cfg.belt_shape == "arc" else "")
+                             + ") does not fit the station: " + "; ".join(conflicts))
         self.bottles = BottleRegistry(pb, cid, self.belt_path,
                                       BinRegion(np.array(bin_p), cfg.bin_inner_x / 2, cfg.bin_inner_y / 2,
                                                 cfg.bin_wall_height),
