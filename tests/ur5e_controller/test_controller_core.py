@@ -459,7 +459,7 @@ def test_the_observation_pose_is_the_default_at_the_operating_point_and_turns_up
     assert vp.window > 2.0, "at 0.10 m/s a bottle stays pickable for seconds from the straight-down view"
     follow = PickPlanner(planner, CLOSING, strategy="follow", follow_cfg=FollowConfig.from_yaml(P["motion"]))
     vp = plan_view(follow, kin0, q, T_tool0_cam, camera(), LIP_Z, p0, (0.30, 0, 0), 15.0, limits=limits)
-    assert vp.ok and vp.tilt_deg > 0 and vp.window >= 0.15 and vp.min_hits == 6, vp.reason
+    assert vp.ok and vp.tilt_deg > 0 and vp.window >= 0.1 and vp.min_hits == 6, vp.reason
     T_cam = kin0.fk(vp.joints) @ T_tool0_cam
     assert np.linalg.norm(T_cam[:3, 3] - (kin0.fk(q) @ T_tool0_cam)[:3, 3]) < 1e-3, "turned about its own centre"
     assert vp.seen[0] < -0.2, f"it sees further upstream: {vp.seen}"

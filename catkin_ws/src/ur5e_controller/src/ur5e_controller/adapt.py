@@ -179,7 +179,7 @@ class ViewPlan:
 
 
 def plan_view(picker, kin_tool0, q_default, T_tool0_cam, camera, lip_z: float, p0, velocity, rate: float,
-              min_hits: int = 6, latency: float = 0.1, min_window: float = 0.15, max_tilt_deg: float = 25.0,
+              min_hits: int = 6, latency: float = 0.1, min_window: float = 0.1, max_tilt_deg: float = 25.0,
               step_deg: float = 2.5, limits=None, ds: float = 0.02, min_hits_floor: int = 3) -> ViewPlan:
     """See _plan_view; when no tilt gives min_window with `min_hits` detections, fewer are tried
     (down to min_hits_floor: a track's position from 3 detections, its velocity from the belt's
@@ -269,5 +269,5 @@ def _plan_view(picker, kin_tool0, q_default, T_tool0_cam, camera, lip_z: float, 
         reason_ += (f"; too short (at least {min_window:.2f} s): the camera needs "
                     + (f"{rate_needed:.0f} Hz" if math.isfinite(rate_needed) else "a view further upstream")
                     + f" for this belt, it gives {rate:.1f} Hz")
-    return ViewPlan(np.asarray(q, float), float(tilt), seen, float(window), float(rate_needed), int(min_hits), ok,
+    return ViewPlan(np.asarray(q, float), float(tilt), seen, float(window), float(rate_needed), int(min_hits), bool(ok),
                     reason_, speed)

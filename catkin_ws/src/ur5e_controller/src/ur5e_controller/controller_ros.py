@@ -169,7 +169,7 @@ class ControllerNode:
         self.q_default_home = np.asarray(self.mcfg.home_joints, float)
         self.limits = limits
         self.view_max_tilt = p("view_max_tilt_deg", 25.0, float)
-        self.view_min_window = p("view_min_window", 0.15, float)
+        self.view_min_window = p("view_min_window", 0.1, float)
         self.view_replan = p("view_replan_fraction", 0.2, float)  # re-plan when the speed changes by this share
         self.view_plan = None            # the last adapt.ViewPlan
         self.view_text = "" if self.view_auto else "observation pose set by the operator (home_joints)"
