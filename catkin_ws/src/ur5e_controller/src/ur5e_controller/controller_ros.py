@@ -196,7 +196,6 @@ class ControllerNode:
         self.target, self.progress, self.message = 0, 0, ""
         self.attempts = self.successes = 0
         self._target_goal = None
-        self._refused = {}               # track id -> why auto mode could not make its goal
         self.ledger = PassLedger(p("quiet_period", 30.0, float))  # why each bottle passed (adapt.py)
         self.passed_text = ""
         self._busy_spans = []            # [start, end] sim times the arm was picking (end None: now)
@@ -479,7 +478,6 @@ class ControllerNode:
         with self._lock:
             spans = [list(sp) for sp in self._busy_spans]
         r = self.ledger.passed(t.id, t.created, t.last_seen, spans, manual=self.mode != "auto")
-        self._refused.pop(t.id, None)
         e = PickEvent(attempt=self.attempts, track_id=t.id, event="passed", success=False, cause=r.key, reason=r.text)
         e.header.stamp = rospy.Time.from_sec(t.last_seen)
         e.header.frame_id = self.frame
@@ -665,7 +663,7 @@ class ControllerNode:
                 return
             with self._lock:
                 chosen = auto_goal(self.perception, self.picker, now, q, self.rng, self._done, reasons=reasons,
-                                   refused=self._refused, min_fresh_hits=self.min_fresh_hits, passed=passed,
+                                   min_fresh_hits=self.min_fresh_hits, passed=passed,
                                    ledger=self.ledger, min_hits=self.min_hits)
             tid = chosen[0].id if chosen is not None else None
             passed.pop("attempted", None)
