@@ -42,9 +42,17 @@ def test_every_row_of_a_saved_bench_finds_its_figure(results_table):
     assert not missing, f"rows whose bench was saved but whose key is not in its JSON: {missing}"
 
 
-def test_the_readme_table_is_the_one_the_results_make(results_table):
-    with open(os.path.join(ROOT, "README.md")) as f:
+@pytest.mark.parametrize("name,headline", [("README.md", True), ("docs/results.md", False)])
+def test_each_table_is_the_one_the_results_make(results_table, name, headline):
+    with open(os.path.join(ROOT, name)) as f:
         text = f.read()
     inside = text.split(results_table.BEGIN, 1)[1].split(results_table.END, 1)[0]
-    assert inside.strip() == results_table.table().strip(), (
-        "README.md's results table differs from results/*.json: run scripts/results_table")
+    assert inside.strip() == results_table.table(headline=headline).strip(), (
+        f"{name}'s results table differs from results/*.json: run scripts/results_table")
+
+
+def test_every_headline_row_is_a_row(results_table):
+    rows = {(r[0], r[1]) for r in results_table.ROWS}
+    unknown = [h for h in results_table.HEADLINE if h not in rows]
+    assert not unknown, f"HEADLINE names rows that ROWS lacks: {unknown}"
+    assert len(results_table.table(headline=True).splitlines()) == 2 + len(results_table.HEADLINE)

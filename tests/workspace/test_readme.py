@@ -11,7 +11,7 @@ import pytest
 from conftest import ROOT, SRC
 
 README = os.path.join(ROOT, "README.md")
-MAX_LINES = 220
+MAX_LINES = 200
 DOCS = sorted(glob.glob(os.path.join(ROOT, "docs", "**", "*.md"), recursive=True))
 LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")  # [text](target "title")
 FENCE = re.compile(r"^(```|~~~).*?^\1", re.M | re.S)
