@@ -323,6 +323,10 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
                               "failed_picks_after_bump": sum(1 for t, ok in sent if t >= b and not ok),
                               "picks_sent_on_the_bad_calibration": sum(1 for t, _ in sent if det is not None and det <= t
                                                                        and (ok_after is None or t < ok_after))})
+            first = calibration["bumps"][0]  # the first bump's figures at the top, for the results table
+            rep["bump_detected_after_s"] = first["detected_after_s"]
+            rep["failed_picks_after_bump"] = first["failed_picks_after_bump"]
+        rep["calibration_checks_failed"] = sum(1 for c in calibration["checks"] if not c["ok"])
     if resume_after is not None:
         rep["operator_resumes"] = operator["resumes"]
     files = {"report": "report.json", "picks": "picks.json", "pick_log": "pick_log.csv", "summary": "summary.md",
