@@ -36,3 +36,9 @@ def station_urdf() -> str:
 @pytest.fixture(scope="session")
 def station_urdf_arc() -> str:
     return run_xacro(STATION_XACRO, belt_shape="arc", belt_length=1.6, belt_radius=0.6)
+
+
+@pytest.fixture(scope="session")
+def station_urdf_left_arc() -> str:
+    """A 2.0 m arc of radius 0.6 m turning left, away from the robot (arc_auto_2.0.yaml)."""
+    return run_xacro(STATION_XACRO, belt_shape="arc", belt_length=2.0, belt_radius=-0.6)

@@ -10,11 +10,15 @@ def straight():
     return BeltPath("straight", 2.0, 0.3, 0.6, np.array([0.0, 0.5, 0.75]), 0.0)
 
 
-def arc(yaw=0.0):
-    return BeltPath("arc", 1.6, 0.3, 0.6, np.array([0.1, 0.5, 0.75]), yaw)
+def arc(yaw=0.0, radius=0.6, length=1.6):
+    return BeltPath("arc", length, 0.3, radius, np.array([0.1, 0.5, 0.75]), yaw)
 
 
-@pytest.mark.parametrize("make", [straight, arc, lambda: arc(0.7)])
+def left_arc(yaw=0.0):
+    return arc(yaw, radius=-0.6, length=2.0)
+
+
+@pytest.mark.parametrize("make", [straight, arc, lambda: arc(0.7), left_arc, lambda: left_arc(-0.9)])
 def test_locate_inverts_point(make):
     path = make()
     for s in np.linspace(-0.7, 0.7, 9):
@@ -36,7 +40,19 @@ def test_arc_turns_right_towards_its_centre():
         assert np.linalg.norm(path.point(s)[:2] - c) == pytest.approx(0.6)
 
 
-@pytest.mark.parametrize("make", [straight, arc, lambda: arc(-1.2)])
+def test_a_negative_radius_turns_left_away_from_its_centre_on_the_left():
+    path = left_arc()
+    t0, t1 = path.tangent(0.0), path.tangent(0.6)
+    assert np.cross(t0[:2], t1[:2]) > 0  # counter-clockwise: a left-hand turn
+    c = np.array([0.1, 0.5 + 0.6])  # centre at conveyor (0, -R) = (0, +0.6)
+    for s in np.linspace(-1.0, 1.0, 7):
+        assert np.linalg.norm(path.point(s)[:2] - c) == pytest.approx(0.6)
+    assert path.point(0.0, 0.1)[1] == pytest.approx(0.6)  # lateral > 0 is left, towards the centre
+    inner = np.linalg.norm(path.surface_velocity(path.point(0.0, 0.1), 0.1))
+    assert inner == pytest.approx(0.1 * 0.5 / 0.6)  # the inner edge is the slower
+
+
+@pytest.mark.parametrize("make", [straight, arc, lambda: arc(-1.2), left_arc, lambda: left_arc(2.0)])
 def test_surface_velocity_on_centre_line_is_the_tangent_times_speed(make):
     path = make()
     for s in (-0.5, 0.0, 0.4):
@@ -60,7 +76,8 @@ def test_footprint():
 
 
 @pytest.mark.parametrize("args", [("curved", 2.0, 0.3, 0.6), ("straight", -1.0, 0.3, 0.6),
-                                  ("arc", 1.0, 0.3, 0.1), ("arc", 5.0, 0.3, 0.6)])
+                                  ("arc", 1.0, 0.3, 0.1), ("arc", 5.0, 0.3, 0.6), ("arc", 1.0, 0.3, -0.1),
+                                  ("arc", 5.0, 0.3, -0.6)])
 def test_bad_paths_are_refused(args):
     with pytest.raises(ValueError):
         BeltPath(*args, np.zeros(3))

@@ -56,9 +56,13 @@ def test_a_bottle_placed_at_rest_is_carried_along(sim):
     assert b.state == B.ON_BELT, "friction from the belt must not tip a bottle over"
 
 
-def test_an_arc_belt_carries_bottles_along_its_arc(station_urdf_arc):
-    sim = make_sim(station_urdf_arc, belt_shape="arc", belt_length=1.6, belt_radius=0.6, belt_speed=0.1)
-    try:
+@pytest.mark.parametrize("fixture, length, radius", [("station_urdf_arc", 1.6, 0.6),
+                                                      ("station_urdf_left_arc", 2.0, -0.6)], ids=["right", "left"])
+def test_an_arc_belt_carries_bottles_along_its_arc(request, fixture, length, radius):
+    sim = make_sim(request.getfixturevalue(fixture), belt_shape="arc", belt_length=length, belt_radius=radius,
+                   belt_speed=0.1)
+    try:  # turning right, towards the robot, the belt passes over the ChArUco board: named
+        assert [("charuco_board" in w) for w in sim.layout_warnings] == ([True] if radius > 0 else [])
         p = sim.belt_path.point(-0.6, 0.0)
         b = sim.spawn_bottle(URDF_BOTTLE, p, velocity=sim.belt_path.surface_velocity(p, 0.1))
         run(sim, 0.5)

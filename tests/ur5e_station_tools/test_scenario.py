@@ -97,3 +97,11 @@ def test_an_observation_pose_goes_to_the_launch_only_when_the_scenario_names_one
     args = pick_launch_args(validate({"pick": {"home_joints": [1.5, -1.5, 1, -1.2, -1.3, -1.6]}}))
     from ur5e_motion.observation import parse_home_joints
     np.testing.assert_allclose(parse_home_joints(args["home_joints"]), [1.5, -1.5, 1, -1.2, -1.3, -1.6])
+
+
+def test_an_arc_radius_is_signed_and_at_least_0_2_m_either_way():
+    s = validate({"belt": {"shape": "arc", "radius": -0.6, "length": 2.0}})
+    assert s["belt"]["radius"] == -0.6 and to_launch_args(s)["belt_radius"] == -0.6
+    for bad in (0.1, -0.1, 0.0, -6.0):
+        with pytest.raises(ScenarioError, match="belt.radius"):
+            validate({"belt": {"shape": "arc", "radius": bad}})

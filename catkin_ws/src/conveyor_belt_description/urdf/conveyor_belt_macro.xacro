@@ -5,8 +5,8 @@
   `${prefix}conveyor_link` lies on the belt's top surface at the middle of its path, x along the
   direction of travel there, z up. The path is parametrised by arc length s in [-length/2, length/2]:
     straight: p(s) = (s, 0)
-    arc:      p(s) = (R sin(s/R), -R (1 - cos(s/R)))   (centre at (0, -R): the belt turns right,
-              i.e. towards the robot in the default station layout)
+    arc:      p(s) = (R sin(s/R), -R (1 - cos(s/R)))   (centre at (0, -R); R signed: R > 0 turns
+              right, towards the robot in the default station layout, R < 0 left, away from it)
   The simulator builds the same path from the same arguments (ur5e_pybullet/belt.py) and moves
   what stands on `${prefix}conveyor_belt_link` along it; a curved belt moves as a rigid rotation
   about its centre, like a real curved-belt conveyor.
@@ -14,7 +14,7 @@
 
   Args: prefix, parent, x y yaw (of conveyor_link in the parent, on the floor), height (belt top
   above the floor, m), length (path length, m), width (m), shape (straight|arc), radius (m, arc
-  only), segments (boxes approximating an arc).
+  only, signed), segments (boxes approximating an arc).
 -->
 <robot xmlns:xacro="http://www.ros.org/wiki/xacro">
 
@@ -71,7 +71,7 @@
       <!-- no error tag in ROS 1 xacro: naming an undefined property stops it with this name -->
       ${ERROR_conveyor_belt_shape_must_be_straight_or_arc}
     </xacro:if>
-    <xacro:if value="${shape == 'arc' and (radius &lt;= width/2 or length/radius &gt; 2*pi)}">
+    <xacro:if value="${shape == 'arc' and (radius*radius &lt;= width*width/4 or length*length &gt; 4*pi*pi*radius*radius)}">
       ${ERROR_conveyor_belt_arc_needs_radius_above_half_width_and_length_below_2pi_radius}
     </xacro:if>
     <material name="conveyor_rubber"><color rgba="0.12 0.12 0.13 1"/></material>

@@ -23,7 +23,7 @@
   <!-- belt -->
   <arg name="belt_shape" default="straight" doc="conveyor shape: straight or arc"/>
   <arg name="belt_length" default="2.0" doc="conveyor path length (m)"/>
-  <arg name="belt_radius" default="0.6" doc="arc radius (m), arc belts only; the arc turns towards the robot"/>
+  <arg name="belt_radius" default="0.6" doc="arc radius (m), arc belts only, signed: &gt; 0 turns right (towards the robot), &lt; 0 left (away from it)"/>
   <arg name="belt_speed" default="0.10" doc="belt speed at start (m/s); change it at run time with the sim/set_belt_speed service"/>
   <!-- bottles -->
   <arg name="spawn" default="true" doc="run the bottle spawner"/>

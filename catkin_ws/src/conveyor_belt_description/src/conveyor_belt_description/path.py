@@ -7,6 +7,9 @@ along travel at the path's middle):
     straight: p(s) = (s, 0)
     arc:      p(s) = (R sin(s/R), -R (1 - cos(s/R)))    centre (0, -R)
 
+The arc's radius R is signed: positive turns right (centre on the right of travel: in the
+station, towards the robot), negative turns left (away from it).
+
 The simulator drives the belt's surface along it (its BeltDrive), the spawner puts bottles
 on it (model_spawner) and the evaluation tools measure against it; the controller side learns the
 belt from the camera and does not use it.
@@ -27,7 +30,7 @@ class BeltPath:
         shape: "straight" or "arc".
         length: path length L (m).
         width: belt width (m).
-        radius: arc radius R (m), arc only.
+        radius: arc radius R (m), arc only; signed: > 0 turns right, < 0 turns left.
         origin: conveyor_link position in the world, shape (3,) (z = belt top surface).
         yaw: conveyor_link heading in the world (rad).
     """
@@ -44,8 +47,9 @@ class BeltPath:
             raise ValueError(f"belt shape must be 'straight' or 'arc', got {self.shape!r}")
         if self.length <= 0 or self.width <= 0:
             raise ValueError("belt length and width must be positive")
-        if self.shape == "arc" and (self.radius <= self.width / 2 or self.length / self.radius > 2 * math.pi):
-            raise ValueError("an arc belt needs radius > width/2 and length <= 2 pi radius")
+        if self.shape == "arc" and (abs(self.radius) <= self.width / 2
+                                    or self.length / abs(self.radius) > 2 * math.pi):
+            raise ValueError("an arc belt needs |radius| > width/2 and length <= 2 pi |radius|")
         self.origin = np.asarray(self.origin, float).reshape(3)
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         self._R = np.array([[c, -s], [s, c]])
@@ -67,7 +71,7 @@ class BeltPath:
             xy = np.array([s, lateral])
         else:
             phi = s / self.radius
-            r = self.radius + lateral  # left of a right-hand turn is away from the centre
+            r = self.radius + lateral  # signed: left of a right-hand turn is away from the centre
             xy = np.array([r * math.sin(phi), -self.radius + r * math.cos(phi)])
         w = self._to_world_xy(xy)
         return np.array([w[0], w[1], self.top_z])
@@ -92,10 +96,12 @@ class BeltPath:
         x, y = self._to_local(p_world)
         if self.shape == "straight":
             return float(x), float(y)
-        # centre at (0, -R); angle measured from the +y axis, clockwise positive
-        dx, dy = x, y + self.radius
+        # centre at (0, -R); (x, y + R) = r (sin phi, cos phi) with phi = s / R and r = R + lateral,
+        # both signed: divided by sign(R) it is |r| times a unit vector
+        sg = 1.0 if self.radius > 0 else -1.0
+        dx, dy = sg * x, sg * (y + self.radius)
         phi = math.atan2(dx, dy)
-        r = math.hypot(dx, dy)
+        r = sg * math.hypot(dx, dy)
         return float(phi * self.radius), float(r - self.radius)
 
     def on_footprint(self, p_world, margin: float = 0.0) -> bool:
@@ -108,7 +114,7 @@ class BeltPath:
         if self.shape == "straight":
             return self.tangent(0.0) * speed
         x, y = self._to_local(p_world)
-        omega = -speed / self.radius  # clockwise (right-hand turn) for positive speed
+        omega = -speed / self.radius  # clockwise for a right-hand turn (R > 0) at positive speed
         # v = omega x r about the centre (0, -R)
         rx, ry = x, y + self.radius
         v = self._R @ np.array([-omega * ry, omega * rx])

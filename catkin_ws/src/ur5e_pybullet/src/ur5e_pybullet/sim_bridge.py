@@ -238,6 +238,8 @@ class SimBridge:
         rospy.loginfo("sim: station loaded (%d joints), physics %.0f Hz, camera %dx%d at %.1f Hz%s",
                       len(self.sim.robot.joints), self.cfg.physics_hz, w, h, self.cfg.camera_rate,
                       "" if self.cfg.camera_enabled else " (camera off)")
+        for w_ in self.sim.layout_warnings:
+            rospy.logwarn("sim: %s", w_)
 
         self._calls: "queue.Queue[_Call]" = queue.Queue()
         self._lock = threading.Lock()

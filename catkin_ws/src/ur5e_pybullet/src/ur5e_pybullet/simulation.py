@@ -23,7 +23,7 @@ from .camera import CameraIntrinsics, Lighting, SimCamera
 from .errors import ModelError
 from .faults import Fault, FaultInjector
 from .gripper import GripperSim
-from .layout_check import belt_conflicts
+from .layout_check import belt_conflicts, belt_hides
 from .render import InProcessRenderer, ProcessRenderer
 
 ARM_JOINTS = (
@@ -119,6 +119,11 @@ class Simulation:
             raise ModelError(f"this belt ({cfg.belt_shape}, {cfg.belt_length} m long"
                              + (f", radius {cfg.belt_radius} m" if cfg.belt_shape == "arc" else "")
                              + ") does not fit the station: " + "; ".join(conflicts))
+        # what the belt hides from the camera (the calibration boards): the bridge logs it
+        boards = {n: P + n for n in ("checkerboard", "charuco_board")}
+        self.layout_warnings = belt_hides(self.belt_path, {
+            n: tuple(np.r_[lo[:2], hi[:2]]) for n, link in boards.items() if link in self.robot.links
+            for lo, hi in [pb.getAABB(self.robot.id, self.robot.link(link), physicsClientId=cid)]})
         self.bottles = BottleRegistry(pb, cid, self.belt_path,
                                       BinRegion(np.array(bin_p), cfg.bin_inner_x / 2, cfg.bin_inner_y / 2,
                                                 cfg.bin_wall_height),

@@ -5,6 +5,7 @@
     driver: real             # the simulator's driver profile: real (ur_robot_driver's and Robotiq's
                              # contracts) or legacy (docs/simulation.md, "Driver profiles")
     belt: {speed: 0.10, shape: straight, radius: 0.6, length: 2.0, speed_changes: []}   # [[t, speed], ...]
+                                   # radius signed: > 0 turns right (towards the robot), < 0 left
     bottles: {spacing: 0.05, spacing_jitter: 0.0, lateral_jitter: 0.02, colors: random}
     camera: {width: 640, height: 480, rate: 15, mount_tilt_deg: 0}
     gripper: {closing_time: 0.85}
@@ -134,7 +135,10 @@ def validate(raw: dict) -> dict:
         raise ScenarioError(f"'driver' must be one of {DRIVERS}, got {s['driver']!r}")
     _num(s, "duration", 1.0, 86400.0)
     _num(s, "belt.speed", -1.0, 1.0)
-    _num(s, "belt.radius", 0.2, 5.0)
+    _num(s, "belt.radius", -5.0, 5.0)
+    if abs(s["belt"]["radius"]) < 0.2:
+        raise ScenarioError(f"'belt.radius' = {s['belt']['radius']}: an arc's radius is at least 0.2 m either way "
+                            "(> 0 turns right, towards the robot; < 0 left, away from it)")
     _num(s, "belt.length", 0.5, 10.0)
     if s["belt"]["shape"] not in ("straight", "arc"):
         raise ScenarioError(f"'belt.shape' must be straight or arc, got {s['belt']['shape']!r}")
