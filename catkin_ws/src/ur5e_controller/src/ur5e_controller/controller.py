@@ -348,24 +348,23 @@ class PickPlanner:
                         max_duration=h + 0.5, close_gripper_time=0.0, method=a.method, strategy="follow",
                         velocity=v)
 
-    def wait_goal(self, perception: Perception, track: Track, now: float, q_now: Sequence[float]) -> PickGoal:
+    def _wait_plan(self, q_now, where, what: str):
+        """The waiting grasp's checks: the horizon h at which the arm, leaving now, meets the lip
+        at `where(h)` (a fixed point: the motion's duration + margin + close lead; or the fixed
+        horizon), within max_horizon, with approach, grasp and lift in reach. Returns (h, the
+        lip's position at h, the plan); raises NoGoal (timing, reach, or what `where` raises).
+        `what` names the lip in the reasons."""
         from ur5e_motion.trajectory import PlanningError
 
-        # the close must start after the arm is there and at least now + transport
         h = self.fixed_horizon if self.fixed_horizon > 0 else self.expected_horizon
-        plan = pred = None
         for _ in range(4):
-            pred = perception.predict(track, now + h)
-            if not pred.ok:
-                raise NoGoal("prediction", f"no prediction for bottle {track.id}: {pred.status}")
+            pos = np.asarray(where(h), float)
             try:
-                plan = self.planner.plan_pick(q_now, pred.position)
+                plan = self.planner.plan_pick(q_now, pos)
             except PlanningError as e:
-                raise NoGoal("reach", f"bottle {track.id} at {np.round(pred.position, 3).tolist()}: {e}") from e
+                raise NoGoal("reach", f"{what} at {np.round(pos, 3).tolist()}: {e}") from e
             need = plan.duration + self.margin + self.close_lead
-            if self.fixed_horizon > 0:
-                break
-            if abs(need - h) < 0.03:
+            if self.fixed_horizon > 0 or abs(need - h) < 0.03:
                 break
             h = need
         if self.fixed_horizon > 0 and plan.duration + 0.1 + self.close_lead > h:
@@ -373,21 +372,35 @@ class PickPlanner:
                                    f"more than the fixed horizon {h:.2f} s")
         if h > self.max_horizon:
             raise NoGoal("timing", f"horizon {h:.2f} s is beyond {self.max_horizon} s")
-        if not self.reachable(pred.position, q_now):
-            raise NoGoal("reach", f"bottle {track.id} at {np.round(pred.position, 3).tolist()}: the lift after the "
-                                  f"grasp leaves the reachable space")
+        if not self.reachable(pos, q_now):
+            raise NoGoal("reach", f"{what} at {np.round(pos, 3).tolist()}: the lift after the grasp leaves the "
+                                  "reachable space")
+        return h, pos, plan
+
+    def wait_goal(self, perception: Perception, track: Track, now: float, q_now: Sequence[float]) -> PickGoal:
+        # the close must start after the arm is there and at least now + transport
+        preds = []
+
+        def where(h):
+            pred = perception.predict(track, now + h)
+            if not pred.ok:
+                raise NoGoal("prediction", f"no prediction for bottle {track.id}: {pred.status}")
+            preds.append(pred)
+            return pred.position
+
+        h, pos, plan = self._wait_plan(q_now, where, f"bottle {track.id}")
         self.expected_horizon = h
         arrival = now + h  # the lip is at the predicted point, centred between the pads as they touch it
         close = arrival + self.contact_lead  # the end of a full close (the movement server's close_gripper_time)
         # the arm must be at the grasp pose when the close starts (close - closing_time)
-        return PickGoal(track.id, np.asarray(pred.position, float), arrival, h, plan.duration,
-                        max_duration=h - self.close_lead - 0.02, close_gripper_time=close, method=pred.method)
+        return PickGoal(track.id, pos, arrival, h, plan.duration,
+                        max_duration=h - self.close_lead - 0.02, close_gripper_time=close, method=preds[-1].method)
 
     def feasible(self, q_now, lip: np.ndarray, velocity: np.ndarray) -> bool:
         """Could a pick be planned now, from q_now, of a lip at `lip` now moving at the constant
-        `velocity` (the belt's)? The goal's own checks (wait: the horizon loop, the reach of
-        approach, grasp and lift; follow: the follow plan, from now + margin), without a track:
-        the observation pose's reach analysis (adapt.plan_view)."""
+        `velocity` (the belt's)? The goal's own checks (wait: _wait_plan, as wait_goal; follow:
+        the follow plan, from now + margin), without a track: the observation pose's reach
+        analysis (adapt.plan_view)."""
         from ur5e_motion.follow import FollowConfig, plan_follow
         from ur5e_motion.trajectory import PlanningError
 
@@ -397,16 +410,10 @@ class PickPlanner:
                 cfg = self.follow_cfg or FollowConfig()
                 contact, _ = cfg.close_timing(self.closing_time, self.stroke, self.lip_d)
                 plan_follow(self.planner, q_now, lip, 0.0, v, self.margin, contact, cfg, max_duration=self.max_horizon)
-                return True
-            h = self.expected_horizon
-            for _ in range(4):
-                plan = self.planner.plan_pick(q_now, lip + v * h)
-                need = plan.duration + self.margin + self.close_lead
-                if abs(need - h) < 0.03:
-                    break
-                h = need
-            return h <= self.max_horizon and self.reachable(lip + v * h, q_now)
-        except PlanningError:
+            else:
+                self._wait_plan(q_now, lambda h: lip + v * h, "the lip")
+            return True
+        except (PlanningError, NoGoal):
             return False
 
     def reachable(self, lip: np.ndarray, q_now) -> bool:

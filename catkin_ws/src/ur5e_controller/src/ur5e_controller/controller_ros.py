@@ -478,15 +478,8 @@ class ControllerNode:
         with self._lock:
             spans = [list(sp) for sp in self._busy_spans]
         r = self.ledger.passed(t.id, t.created, t.last_seen, spans, manual=self.mode != "auto")
-        e = PickEvent(attempt=self.attempts, track_id=t.id, event="passed", success=False, cause=r.key, reason=r.text)
-        e.header.stamp = rospy.Time.from_sec(t.last_seen)
-        e.header.frame_id = self.frame
-        e.predicted = Point(*map(float, t.position))
-        e.predicted_time = float(t.last_seen)
-        self.pub_events.publish(e)
-        self._log("passed", t.last_seen, track_id=t.id, cause=r.key, reason=r.text, frame=self.frame,
-                  pred_x=float(t.position[0]), pred_y=float(t.position[1]), pred_z=float(t.position[2]),
-                  predicted_time=float(t.last_seen))
+        self._event("passed", None, cause=r.key, reason=r.text, track_id=t.id, stamp=t.last_seen,
+                    seen=(t.position, t.last_seen))
 
     def camera_rate(self) -> float:
         """Hz of the frames used (at the observation pose), from their stamps; 0 before 10 frames."""
@@ -876,20 +869,27 @@ class ControllerNode:
         last = self.checker.last
         return TriggerResponse(success=bool(last and last.ok), message=last.reason if last else self.message)
 
-    def _event(self, kind, goal, success=False, cause="", reason="", **extra):
-        e = PickEvent(attempt=self.attempts, track_id=self.target, event=kind, success=success, cause=cause, reason=reason)
-        e.header.stamp = rospy.Time.now()
+    def _event(self, kind, goal, success=False, cause="", reason="", track_id=None, stamp=None, seen=None, **extra):
+        """One pick event to ~pick_events and the pick log: about the current target (or
+        `track_id`), stamped now (or `stamp`, sim s); its predicted lip and time from `goal`, or
+        from `seen` = (position, time) where there is no goal (a bottle that passed)."""
+        tid = self.target if track_id is None else track_id
+        e = PickEvent(attempt=self.attempts, track_id=tid, event=kind, success=success, cause=cause, reason=reason)
+        e.header.stamp = rospy.Time.now() if stamp is None else rospy.Time.from_sec(stamp)
         e.header.frame_id = self.frame
+        row = dict(attempt=self.attempts, track_id=tid, success=success, cause=cause, reason=reason,
+                   frame=self.frame, **extra)
         if goal is not None:
             e.predicted = Point(*map(float, goal.lip))
             e.predicted_time, e.horizon, e.close_gripper_time = goal.arrival, goal.horizon, goal.close_gripper_time
-        self.pub_events.publish(e)
-        row = dict(attempt=self.attempts, track_id=self.target, success=success, cause=cause, reason=reason,
-                   frame=self.frame, **extra)
-        if goal is not None:
             row.update(strategy=goal.strategy, pred_x=float(goal.lip[0]), pred_y=float(goal.lip[1]),
                        pred_z=float(goal.lip[2]), predicted_time=float(goal.arrival), horizon=float(goal.horizon),
                        close_gripper_time=float(goal.close_gripper_time))
+        elif seen is not None:
+            (x, y, z), when = map(float, seen[0]), float(seen[1])
+            e.predicted, e.predicted_time = Point(x, y, z), when
+            row.update(pred_x=x, pred_y=y, pred_z=z, predicted_time=when)
+        self.pub_events.publish(e)
         self._log(kind, e.header.stamp.to_sec(), **row)
 
     @staticmethod

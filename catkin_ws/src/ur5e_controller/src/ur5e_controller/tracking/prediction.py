@@ -373,12 +373,17 @@ class ArcPredictor(Predictor):
         min_span: rad of arc the pooled detections must cover.
         refit_period: s between fits (update() refits when due).
         track_window: s of the predicted track's own history used for its radius and phase.
+        fallback: the constant-velocity predictor used before the first fit and when none is
+            found (a new one if not given; update() updates it).
+
+    update() returns True when it refitted the model (every refit_period s).
     """
 
     name = "arc"
 
     def __init__(self, window: float = 6.0, max_points_per_track: int = 30, min_points: int = 12, max_radius: float = 10.0,
-                 min_span: float = 0.05, refit_period: float = 0.5, track_window: float = 2.0):
+                 min_span: float = 0.05, refit_period: float = 0.5, track_window: float = 2.0,
+                 fallback: Optional["ConstantVelocityPredictor"] = None):
         super().__init__()
         self.window, self.max_points_per_track = float(window), int(max_points_per_track)
         self.min_points, self.max_radius = int(min_points), float(max_radius)
@@ -386,9 +391,9 @@ class ArcPredictor(Predictor):
         self.model: Optional[ArcModel] = None
         self.reason = "no fit yet"
         self._last_fit = -math.inf
-        self._cv = ConstantVelocityPredictor()
+        self._cv = fallback if fallback is not None else ConstantVelocityPredictor()
 
-    def update(self, tracks=(), belt=None, stamp=None):
+    def update(self, tracks=(), belt=None, stamp=None) -> bool:
         super().update(tracks, belt, stamp)
         self._cv.update(tracks, belt, stamp)
         tracks = list(tracks)
@@ -397,6 +402,8 @@ class ArcPredictor(Predictor):
         if stamp - self._last_fit >= self.refit_period:
             self._last_fit = stamp
             self.model = self.fit(tracks, stamp)
+            return True
+        return False
 
     def fit(self, tracks, stamp: float) -> Optional[ArcModel]:
         pts, ts, grp = [], [], []
@@ -515,8 +522,8 @@ class AutoPredictor(Predictor):
                  max_rms: float = 0.004, confirm: int = 2, line_ratio: float = 0.5):
         super().__init__()
         self.cv = ConstantVelocityPredictor(**(constant_velocity or {}))
-        self.arc = ArcPredictor(**(arc or {}))
-        self.arc._cv = self.cv  # the arc's own fallback (before its first fit) is the same predictor
+        # the arc's own fallback (before its first fit) is the same predictor
+        self.arc = ArcPredictor(**(arc or {}), fallback=self.cv)
         self.max_radius, self.max_rms, self.confirm = float(max_radius), float(max_rms), int(confirm)
         self.line_ratio = float(line_ratio)
         self.line_rms = math.nan
@@ -528,9 +535,7 @@ class AutoPredictor(Predictor):
 
     def update(self, tracks=(), belt=None, stamp=None):
         super().update(tracks, belt, stamp)
-        fitted_before = self.arc._last_fit
-        self.arc.update(tracks, belt, stamp)  # updates self.cv too
-        if self.arc._last_fit == fitted_before:
+        if not self.arc.update(tracks, belt, stamp):  # updates self.cv too; True when it refitted
             return
         m = self.arc.model
         curved = m is not None and m.radius <= self.max_radius and m.rms <= self.max_rms
