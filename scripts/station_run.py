@@ -284,7 +284,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         rec.wall_seconds = time.monotonic() - w_start
         calibration = _calibration_report(s, checks, t_start, tfb, mount_truth[0], cv)
         time.sleep(0.5)
-        rows = picklog.read(pick_log) if os.path.exists(pick_log) else []
+        rows, log_skipped = picklog.read_log(pick_log) if os.path.exists(pick_log) else ([], 0)
         for q in picklog.pair_attempts(rows, running=True):  # picks still running at the end are left out
             if q["result"] > rec.t_end:
                 continue
@@ -309,6 +309,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
     rep["scenario"] = os.path.relpath(scenario_path, ROOT) if scenario_path.startswith(ROOT) else scenario_path
     rep["scenario_values"] = s
     rep["driver"] = s["driver"]
+    rep["pick_log_rows_skipped"] = log_skipped  # lines of the pick log cut or garbled (picklog.read_log)
     if calibration:
         rep["calibration"] = calibration
         bumps = [e["t"] for e in s["faults"]["camera_bump"]]
@@ -334,14 +335,22 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
              "video": "camera.mp4" if video["frames"] else None, "grasp_frames": "grasp_frames/"}
     files = {k: v for k, v in files.items() if v}
     sr.plots(result, rec, out_dir, speed_of=lambda t: scn.speed_at(s, t))
-    with open(os.path.join(out_dir, "report.json"), "w") as f:
-        json.dump(rep, f, indent=2, default=float)
-    with open(os.path.join(out_dir, "picks.json"), "w") as f:
-        json.dump(result["picks"], f, indent=1, default=float)
-    with open(os.path.join(out_dir, "summary.md"), "w") as f:
-        f.write(sr.markdown(rep, s, files))
+    # written whole or not at all: a crash while writing leaves the previous file or none
+    _write_atomic(os.path.join(out_dir, "report.json"), json.dumps(rep, indent=2, default=float))
+    _write_atomic(os.path.join(out_dir, "picks.json"), json.dumps(result["picks"], indent=1, default=float))
+    _write_atomic(os.path.join(out_dir, "summary.md"), sr.markdown(rep, s, files))
     say(f"station: report in {out_dir} (launch log {launch_log})")
     return rep
+
+
+def _write_atomic(path: str, text: str) -> None:
+    """`text` to `path` through a temporary file in the same directory and a rename."""
+    tmp = f"{path}.tmp{os.getpid()}"
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
 
 
 def _calibration_report(s, checks, t_start, tfb, truth, cv):

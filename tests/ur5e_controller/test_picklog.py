@@ -45,17 +45,22 @@ def test_a_killed_writer_loses_nothing_written_and_a_restart_appends(tmp_path):
             "i = 0\n"
             "while True:\n"
             "    i += 1\n"
-            "    log.write('passed', float(i), track_id=i, reason='x' * 200)\n")
-    proc = subprocess.Popen([sys.executable, "-c", code])
+            "    log.write('passed', float(i), track_id=i, reason='x' * 200)\n"
+            "    print(i, flush=True)\n")  # acknowledged
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    acked = []
     t0 = time.time()
-    while (not p.exists() or p.stat().st_size < 20000) and time.time() - t0 < 30:
-        time.sleep(0.01)
+    while len(acked) < 100 and time.time() - t0 < 30:
+        acked.append(int(proc.stdout.readline()))
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    rows = PL.read(str(p))
-    assert len(rows) > 50, "the writer wrote too little before the kill"
+    acked += [int(x) for x in proc.stdout.read().split()]
+    rows, skipped = PL.read_log(str(p))
+    assert len(acked) >= 100, "the writer wrote too little before the kill"
     ids = [r["track_id"] for r in rows]
     assert ids == list(range(1, len(ids) + 1)), "rows lost or out of order"
+    assert set(acked) <= set(ids), f"acknowledged rows lost: {sorted(set(acked) - set(ids))[:5]}"
+    assert skipped <= 1, "at most the row being written is cut"
     # simulate a cut line, then restart: the new rows start on their own line
     with open(p, "a") as f:
         f.write("1.0,passed,,99")
@@ -130,3 +135,74 @@ def test_a_correction_in_flight_is_what_the_pairing_reports_as_predicted(tmp_pat
     a, b = PL.pair_attempts(PL.read(str(tmp_path / "p.csv")))
     assert a["predicted"] == pytest.approx((0.102, -0.496, 0.25)) and a["goal_predicted"] == pytest.approx((0.1, -0.5, 0.25))
     assert b["predicted"] == pytest.approx((0.2, -0.5, 0.25)) and b["goal_predicted"] is None
+
+
+def test_a_cut_inside_a_quoted_field_costs_only_its_own_line_and_is_counted(tmp_path):
+    p = tmp_path / "log.csv"
+    log = PL.PickLog(str(p))
+    log.write("start", 1.0, reason="controller started")
+    log.close()
+    with open(p, "a") as f:
+        f.write('3.0,result,1,7,0,grasp,"closed on nothing, then the power went\n')  # quote left open
+        f.write("4.0,passed,,8,,timing,,,,,,,,,,,\n")
+        f.write("garbage line\n")
+    log = PL.PickLog(str(p))
+    log.write("passed", 5.0, track_id=9, reason='a "quoted"\nreason on two lines')
+    rows, skipped = PL.read_log(str(p))
+    assert [(r["kind"], r["stamp"]) for r in rows] == [("start", 1.0), ("passed", 4.0), ("passed", 5.0)]
+    assert skipped == 2
+    assert rows[-1]["reason"] == 'a "quoted" reason on two lines', "a row is one line"
+
+
+def test_a_cut_last_line_is_truncated_on_open(tmp_path):
+    p = tmp_path / "log.csv"
+    PL.PickLog(str(p)).write("start", 1.0)
+    good = p.stat().st_size
+    with open(p, "a") as f:
+        f.write('2.0,result,1,7,0,grasp,"cut')
+    PL.PickLog(str(p))
+    assert p.stat().st_size == good and p.read_bytes().endswith(b"\n")
+
+
+def test_a_full_disk_keeps_the_rows_in_memory_and_never_raises():
+    log = PL.PickLog("/dev/full")  # every write: ENOSPC
+    log.write("start", 1.0, reason="controller started")
+    log.write("result", 2.0, attempt=1, track_id=3, success=True)
+    assert log.error and "No space" in log.error and "kept in memory" in log.error, log.error
+    assert [r["kind"] for r in log.memory_rows()] == ["start", "result"] and log.in_memory
+
+
+def test_an_unopenable_log_lives_in_memory(tmp_path):
+    (tmp_path / "file").write_text("not a directory")
+    log = PL.PickLog(str(tmp_path / "file" / "log.csv"))
+    log.write("start", 1.0)
+    assert log.error.startswith("cannot open the pick log") and log.memory_rows()[0]["kind"] == "start"
+
+
+def test_a_short_write_then_a_refusal_is_undone_and_written_later_in_order(tmp_path, monkeypatch):
+    """The disk takes half a row, then refuses (ENOSPC): the half row is cut off, nothing is
+    glued to it, and once the disk takes rows again the kept ones go out first, in order."""
+    p = tmp_path / "log.csv"
+    log = PL.PickLog(str(p))
+    log.write("start", 1.0)
+    real_write, state = os.write, {"calls": 0, "full": True}
+
+    def flaky(fd, data):
+        if fd != log._fd or not state["full"]:
+            return real_write(fd, data)
+        state["calls"] += 1
+        if state["calls"] == 1:
+            return real_write(fd, bytes(data[:len(data) // 2]))  # a short write
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "write", flaky)
+    log.write("attempt", 2.0, attempt=1, track_id=5)
+    log.write("result", 3.0, attempt=1, track_id=5, success=True)
+    assert len(log.pending) == 2 and "No space" in log.error
+    rows, skipped = PL.read_log(str(p))
+    assert [r["kind"] for r in rows] == ["start"] and skipped == 0, "the half row was left in the file"
+    state["full"] = False
+    log.write("passed", 4.0, track_id=6)
+    assert log.error is None and not log.pending
+    rows, skipped = PL.read_log(str(p))
+    assert [r["kind"] for r in rows] == ["start", "attempt", "result", "passed"] and skipped == 0

@@ -31,3 +31,4 @@ string calibration                # the last calibration check's verdict and res
 string setup                      # what the controller chose from the belt it sees, and why: strategy, prediction,
                                   # observation pose, camera rate ("" before the belt is measured)
 string passed                     # after 30 sim-s without an attempt while bottles pass: how many passed, by reason
+string pick_log                   # "" while the pick log is written; else why not (the rows are kept in memory)

@@ -223,6 +223,7 @@ class ControllerNode:
         self.pub_check = rospy.Publisher("~calibration_check", CalibrationCheck, queue_size=5, latch=True)
         # every attempt and every bottle that passed, on disk as it happens (survives a crash)
         self.log = PickLog(os.path.expanduser(p("pick_log", "~/.ros/ur5e_station/pick_log.csv", str)))
+        self._log_error = None  # the first row says it if the log cannot be written (_log)
         self._log("start", rospy.get_time(), reason=f"controller started ({self.mode} mode, strategy {self.strategy})")
         self.pub_tracks = rospy.Publisher("~tracks", TrackedBottleArray, queue_size=5)
         self.pub_belt = rospy.Publisher("~belt_velocity", BeltVelocity, queue_size=5)
@@ -491,10 +492,18 @@ class ControllerNode:
         return float(1.0 / np.median(dt[dt > 0])) if np.any(dt > 0) else 0.0
 
     def _log(self, kind, stamp, **fields):
-        try:
-            self.log.write(kind, stamp, **fields)
-        except OSError as e:  # a full disk must not stop the picking; say it
-            rospy.logerr_throttle(10, "controller: cannot write the pick log %s: %s", self.log.path, e)
+        """A pick log row. A disk that refuses it does not stop the picking: the log keeps the rows
+        in memory until it can write them (picklog.py), the error is logged once, and ~status
+        carries it (pick_log)."""
+        self.log.write(kind, stamp, **fields)
+        err = self.log.error
+        if err != self._log_error:
+            self._log_error = err
+            if err:
+                rospy.logerr("controller: %s", err)
+            else:
+                rospy.loginfo("controller: the pick log %s takes rows again (the ones kept in memory written)",
+                              self.log.path)
 
     def request(self, track_id: int):
         with self._lock:
@@ -589,8 +598,8 @@ class ControllerNode:
                 self.cycle.stop(f"internal error: {e}", rospy.get_time())
                 self.mode = "manual"
                 time.sleep(1.0)
-            if (self.state, self.message) != last:
-                last = (self.state, self.message)
+            if (self.state, self.message, self.log.error) != last:
+                last = (self.state, self.message, self.log.error)
                 self._publish_status()
 
     def _turn(self):
@@ -993,7 +1002,7 @@ class ControllerNode:
                              strategy=self.strategy, robot_ok=stopped is None, robot=stopped or timed or "running",
                              speed_scaling=scaling, holding=bool(self.holding()),
                              calibration=getattr(self, "calibration_text", ""), setup=self.setup_text(),
-                             passed=getattr(self, "passed_text", ""))
+                             passed=getattr(self, "passed_text", ""), pick_log=self.log.error or "")
         s.header.stamp = rospy.Time.now()
         self.pub_status.publish(s)
 

@@ -4,9 +4,17 @@ at most the row being written.
 
 Why CSV and not SQLite: the log is append-only and read whole by the report; a line-oriented
 text file survives a kill -9 in the middle of a write with only its last line cut (which
-:func:`read` skips), can be followed with `tail -f`, and needs no schema migration. Each row is
-written with one write() of the whole line; attempts, results and starts are also fsync'ed
-(a machine crash keeps them), passed bottles not (they are written from the camera callback).
+:func:`read` skips), can be followed with `tail -f`, and needs no schema migration.
+
+What is acknowledged is kept (issue 25): a row is one physical line (newlines in a reason become
+spaces), written whole (write() is repeated until every byte is out); attempts, results and
+starts are also fsync'ed (a machine crash keeps them), passed bottles not (they are written from
+the camera callback). On open a cut last line is truncated away. A write that fails (a full
+disk, a directory that went read-only) is undone to the last whole row, and that row and every
+later one are kept in memory (`pending`, with the reason in `error`) and written out, in order,
+by the first write that succeeds again; a log whose file cannot be opened at all lives in memory
+from the start. :func:`read_log` reads line by line, so a cut inside a quoted field costs only
+its own line, and counts the lines it skipped.
 
 Rows (column `kind`):
     attempt  a pick goal was sent: the target track, the predicted lip (tracking frame) and the
@@ -47,49 +55,99 @@ def _cell(v) -> str:
         return "1" if v else "0"
     if isinstance(v, float):
         return "" if not math.isfinite(v) else repr(v)
-    return str(v)
+    return " ".join(str(v).splitlines())  # one row, one line
+
+
+def _line(values: Iterable) -> bytes:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(list(values))
+    return buf.getvalue().encode()
 
 
 class PickLog:
     """Append-only CSV at `path` (made with its header if new; appended to if it exists, as after
-    a restart). Thread-safe."""
+    a restart). Thread-safe. Never raises on a disk error: `error` says what failed (None while
+    the disk takes every row) and `pending` holds the rows not on disk yet."""
 
     def __init__(self, path: str):
         self.path = os.path.abspath(os.path.expanduser(path))
-        os.makedirs(os.path.dirname(self.path), exist_ok=True)
-        new = not os.path.exists(self.path) or os.path.getsize(self.path) == 0
         self._lock = threading.Lock()
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-        if not new:
-            self._repair_tail()
+        self._fd: Optional[int] = None
+        self.pending: List[bytes] = []
+        self.error: Optional[str] = None
+        self.rows_written = 0
+        try:
+            os.makedirs(os.path.dirname(self.path), exist_ok=True)
+            new = not os.path.exists(self.path) or os.path.getsize(self.path) == 0
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+            if not new:
+                self._repair_tail()
+        except OSError as e:
+            self.error = f"cannot open the pick log {self.path}: {e.strerror or e} (rows kept in memory)"
+            new = True
         if new:
-            self._write_line(COLUMNS)
+            self._write(_line(COLUMNS), True)
+
+    @property
+    def in_memory(self) -> bool:
+        return bool(self.pending) or self._fd is None
 
     def _repair_tail(self):
-        """A crash mid-write leaves a last line without its newline: end it, so the next row
-        starts on its own line (read() drops the cut one)."""
+        """A crash mid-write leaves a last line without its newline: cut it off (it was never
+        acknowledged), so the next row starts on its own line."""
         with open(self.path, "rb") as f:
             f.seek(0, os.SEEK_END)
-            if f.tell() == 0:
+            size = f.tell()
+            if size == 0:
                 return
-            f.seek(-1, os.SEEK_END)
-            last = f.read(1)
-        if last != b"\n":
-            os.write(self._fd, b"\n")
+            back = min(size, 65536)
+            f.seek(size - back)
+            tail = f.read(back)
+        if tail.endswith(b"\n"):
+            return
+        nl = tail.rfind(b"\n")
+        keep = size - back + nl + 1 if nl >= 0 else 0
+        os.truncate(self.path, keep)
 
-    def _write_line(self, values: Iterable, sync: bool = True):
-        buf = io.StringIO()
-        csv.writer(buf, lineterminator="\n").writerow(list(values))
-        data = buf.getvalue().encode()
-        with self._lock:
-            os.write(self._fd, data)
+    def _write_all(self, data: bytes, sync: bool) -> None:
+        """Every byte of `data` at the file's end, or the file as it was and OSError."""
+        start = os.lseek(self._fd, 0, os.SEEK_END)
+        try:
+            view = memoryview(data)
+            while view:
+                n = os.write(self._fd, view)
+                if n <= 0:
+                    raise OSError(28, "no byte written")
+                view = view[n:]
             if sync:
                 os.fsync(self._fd)
+        except OSError:
+            try:  # undo a partial row: the next one must not be glued to it
+                os.ftruncate(self._fd, start)
+            except OSError:
+                pass
+            raise
+
+    def _write(self, data: bytes, sync: bool) -> None:
+        with self._lock:
+            self.pending.append(data)
+            if self._fd is None:
+                return
+            try:
+                while self.pending:
+                    self._write_all(self.pending[0], sync)
+                    self.pending.pop(0)
+                    self.rows_written += 1
+                self.error = None
+            except OSError as e:
+                self.error = (f"cannot write the pick log {self.path}: {e.strerror or e} "
+                              f"({len(self.pending)} rows kept in memory until it can)")
 
     def write(self, kind: str, stamp: float, sync: Optional[bool] = None, **fields) -> None:
         """Append a row. Once write() returns the row survives the process's death (the kernel has
-        it); `sync` (default: all rows but "passed") also waits for the disk, so it survives the
-        machine's. "passed" rows come from the camera frame callback, where an fsync's tens of
+        it; or, while the disk refuses it, it is in `pending` and `error` says so); `sync`
+        (default: all rows but "passed") also waits for the disk, so it survives the machine's.
+        "passed" rows come from the camera frame callback, where an fsync's tens of
         milliseconds on a slow disk would hold up perception."""
         if kind not in KINDS:
             raise ValueError(f"unknown pick log row kind {kind!r} (one of {KINDS})")
@@ -97,7 +155,14 @@ class PickLog:
         if unknown:
             raise ValueError(f"unknown pick log columns {sorted(unknown)}")
         row = dict(fields, kind=kind, stamp=stamp)
-        self._write_line((_cell(row.get(c)) for c in COLUMNS), kind != "passed" if sync is None else sync)
+        self._write(_line(_cell(row.get(c)) for c in COLUMNS), kind != "passed" if sync is None else sync)
+
+    def memory_rows(self) -> List[Dict]:
+        """The rows not on disk (the header left out), parsed as read() would."""
+        with self._lock:
+            lines = [b.decode() for b in self.pending]
+        rows, _ = _read_lines([",".join(COLUMNS)] + [ln for ln in lines if not ln.startswith("stamp,kind,")], "memory")
+        return rows
 
     def close(self):
         with self._lock:
@@ -120,30 +185,48 @@ def _parse(row: Dict[str, str]) -> Dict:
     return out
 
 
-def read(path: str) -> List[Dict]:
-    """The rows (dicts, typed, with every column) of a pick log; rows cut by a crash (wrong
-    column count, bad numbers) are skipped. A log from before the last columns were added reads
-    with those cells empty (NaN)."""
-    rows = []
-    with open(path, newline="") as f:
-        r = csv.reader(f)
-        header = next(r, None)
-        if header is None:
-            return rows
-        cols = tuple(header)
-        if len(cols) < FIRST_COLUMNS or cols != COLUMNS[:len(cols)]:
-            raise ValueError(f"{path}: not a pick log (header {header})")
-        missing = [""] * (len(COLUMNS) - len(cols))
-        for values in r:
+def _read_lines(lines: Iterable[str], where: str):
+    """(rows, skipped) of a pick log's lines, the header first."""
+    rows: List[Dict] = []
+    skipped = 0
+    it = iter(lines)
+    first = next(it, None)
+    if first is None:
+        return rows, 0
+    header = next(csv.reader([first.rstrip("\n")]), [])
+    cols = tuple(header)
+    if len(cols) < FIRST_COLUMNS or cols != COLUMNS[:len(cols)]:
+        raise ValueError(f"{where}: not a pick log (header {header})")
+    missing = [""] * (len(COLUMNS) - len(cols))
+    for line in it:
+        line = line.rstrip("\n")
+        if not line:
+            continue
+        try:
+            values = next(csv.reader([line], strict=True))
             if len(values) != len(cols):
-                continue
-            try:
-                row = _parse(dict(zip(COLUMNS, values + missing)))
-            except ValueError:
-                continue
-            if row["kind"] in KINDS:
-                rows.append(row)
-    return rows
+                raise ValueError("wrong column count")
+            row = _parse(dict(zip(COLUMNS, values + missing)))
+            if row["kind"] not in KINDS:
+                raise ValueError("unknown kind")
+        except (csv.Error, ValueError, StopIteration):
+            skipped += 1
+            continue
+        rows.append(row)
+    return rows, skipped
+
+
+def read_log(path: str):
+    """(rows, skipped): the rows (dicts, typed, with every column) of a pick log, and the number
+    of lines skipped (cut by a crash, or garbled: wrong column count, bad numbers, a quote left
+    open). A log from before the last columns were added reads with those cells empty (NaN)."""
+    with open(path, newline="", encoding="utf-8", errors="replace") as f:
+        return _read_lines(f, path)
+
+
+def read(path: str) -> List[Dict]:
+    """The rows of a pick log (read_log without the count of skipped lines)."""
+    return read_log(path)[0]
 
 
 def _paired(a: Optional[Dict], r: Dict, success, cause: str, reason: str) -> Dict:
