@@ -130,7 +130,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
 
         def on_event(e):
             with lock:
-                rec.events.append(sr.BottleEvent(e.header.stamp.to_sec(), int(e.id), e.event, int(e.new_state)))
+                rec.events.append(sr.BottleEvent(e.header.stamp.to_sec(), int(e.id), e.event, int(e.new_state), e.by))
 
         def world(p):
             return (T_world_base @ np.array([p.x, p.y, p.z, 1.0]))[:3]

@@ -83,7 +83,8 @@ def test_the_audit_accounts_for_every_spawned_bottle_and_finds_drops_outside_the
     rec = recording()
     r = sr.build(rec)["report"]
     a = r["audit"]
-    assert a["spawned"] == a["in_bin"] + a["missed"] + a["on_belt_or_held_at_end"] + a["unaccounted"]
+    assert a["spawned"] == a["in_bin"] + a["missed"] + a["on_belt_or_held_at_end"] + a["unaccounted"] + a["removed"]
+    assert sum(a["fates"].values()) == a["spawned"]
     assert r["bottles_unaccounted"] == 0 and r["dropped_outside_bin"] == 0
     # bottle 2 grasped, then on the floor; bottle 5 spawned but never seen again
     rec.events += [sr.BottleEvent(15.0, 2, "state", sr.GRASPED), sr.BottleEvent(17.0, 2, "state", sr.FALLEN),
@@ -161,3 +162,36 @@ def test_a_corrected_follow_is_judged_by_what_the_arm_went_for_and_the_goal_s_er
     row = out["picks"][0]
     assert row["corrected"] and row["goal_pred_err_xyz_mm"] == pytest.approx([-6.0, 0.0, 0.0], abs=1e-6)
     assert not out["picks"][1]["corrected"] and out["picks"][1]["goal_pred_err_xyz_mm"] is None
+
+
+def _fates(rec):
+    a = sr.build(rec)["report"]["audit"]
+    assert sum(a["fates"].values()) == a["spawned"], "every bottle has exactly one fate"
+    return a
+
+
+def test_the_audit_fails_when_a_bottle_vanishes():
+    """A bottle the ground truth loses without a removal event is unaccounted: the audit does not
+    balance by construction."""
+    rec = recording()
+    assert _fates(rec)["unaccounted"] == 0
+    for smp in rec.truth:  # bottle 4 leaves the ground truth at 30 s; nothing removed it
+        if smp.stamp >= 30.0:
+            keep = smp.ids != 4
+            smp.ids, smp.lips, smp.states = smp.ids[keep], smp.lips[keep], smp.states[keep]
+    a = _fates(rec)
+    assert a["unaccounted"] == 1 and a["unaccounted_ids"] == [4], a
+    assert a["fates"]["on_belt_or_held"] == 1, "bottle 2 (its pick failed) is still on the belt, 4 is not"
+
+
+def test_a_removal_is_its_fate_with_who_asked_and_the_simulators_clean_up_is_not():
+    rec = recording()
+    for smp in rec.truth:  # 4 deleted by a test node at 30 s; 3 cleaned up after its discard at 41 s
+        keep = ~(((smp.ids == 4) & (smp.stamp >= 30.0)) | ((smp.ids == 3) & (smp.stamp >= 41.0)))
+        smp.ids, smp.lips, smp.states = smp.ids[keep], smp.lips[keep], smp.states[keep]
+    rec.events += [sr.BottleEvent(30.0, 4, "removed", sr.ON_BELT, "/fuzz_test"),
+                   sr.BottleEvent(41.0, 3, "removed", sr.DISCARDED, "simulator")]
+    a = _fates(rec)
+    assert a["unaccounted"] == 0, a
+    assert a["fates"]["removed"] == 1 and a["removed_by"] == {"/fuzz_test": 1}
+    assert a["fates"]["discarded"] == 1 and a["fates"]["in_bin"] == 1

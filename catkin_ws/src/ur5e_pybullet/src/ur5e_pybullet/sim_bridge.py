@@ -679,9 +679,12 @@ class SimBridge:
         return SpawnBottleResponse(success=True, message=f"spawned {b.name}", id=b.id)
 
     def _srv_delete(self, req):
+        by = getattr(req, "_connection_header", {}).get("callerid", "") or "an unknown caller"
+
         def delete():
             b = self.sim.remove_bottle(req.id)
-            self._publish_event(b, "removed", b.state, b.state)
+            self._publish_event(b, "removed", b.state, b.state, by=by)
+            rospy.loginfo("sim: bottle %d removed at the request of %s", b.id, by)
         try:
             self._run_in_loop(delete)
         except (KeyError, SimError) as e:
@@ -727,8 +730,9 @@ class SimBridge:
         return InjectFaultResponse(success=True, message=f"scheduled {f.describe()}")
 
     # ================================================================ publishing
-    def _publish_event(self, b, event, old, new):
-        e = BottleEvent(id=b.id, name=b.name, event=event, old_state=old, new_state=new)
+    def _publish_event(self, b, event, old, new, by=""):
+        e = BottleEvent(id=b.id, name=b.name, event=event, old_state=old, new_state=new,
+                        by=by or ("simulator" if event == "removed" else ""))
         e.header.stamp = cv.stamp(self.sim.t)
         e.header.frame_id = "world"
         e.position.x, e.position.y, e.position.z = b.last_pose[0]

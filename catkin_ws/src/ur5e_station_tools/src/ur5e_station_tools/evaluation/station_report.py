@@ -16,6 +16,12 @@ distance is the prediction error at grasp time. Failed picks are counted by caus
 controller's (prediction, timing, reach, grasp, place), except that a "grasp" failure whose
 prediction was off by more than `pred_tol` is a prediction failure. Every spawned bottle that did
 not reach the bin gets a reason: the failed pick that aimed at it, or why it was not attempted.
+
+The audit gives every spawned bottle exactly one fate (FATES): in the bin; dropped outside it
+(held, then anywhere else); removed by a service call (and by whom); fallen (tipped over, on the
+floor, or off the belt elsewhere); discarded (left the belt's end); on the belt or held at the
+end; or unaccounted: never seen by the ground truth, or gone from it without a removal event (a
+bottle that vanished). The run is sound only with none unaccounted.
 """
 from __future__ import annotations
 
@@ -30,6 +36,7 @@ ON_BELT, GRASPED, IN_BIN, FALLEN, DISCARDED, FREE = range(6)
 STATE_NAMES = {ON_BELT: "on_belt", GRASPED: "grasped", IN_BIN: "in_bin", FALLEN: "fallen",
                DISCARDED: "discarded", FREE: "free"}
 CAUSES = ("prediction", "timing", "reach", "grasp", "place", "other")
+FATES = ("in_bin", "dropped_outside_bin", "removed", "fallen", "discarded", "on_belt_or_held", "unaccounted")
 
 
 @dataclass
@@ -46,6 +53,7 @@ class BottleEvent:
     id: int
     event: str               # "spawned", "state", "removed", ...
     new_state: int
+    by: str = ""             # "removed": "simulator" (its clean-up) or the caller of sim/delete_bottle
 
 
 @dataclass
@@ -180,10 +188,16 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
     duration = max(rec.t_end - rec.t_start, 1e-9)
     in_bin_at: Dict[int, float] = {}
     spawned, last_state, grasped, spawn_time = [], {}, set(), {}
+    removed_by: Dict[int, str] = {}   # by a service call (not the simulator's own clean-up)
+    removed_any = set()
     for e in rec.events:
         if e.event == "spawned":
             spawned.append(e.id)
             spawn_time[e.id] = e.stamp
+        if e.event == "removed":
+            removed_any.add(e.id)
+            if e.by and e.by != "simulator":
+                removed_by[e.id] = e.by
         if e.event == "state":
             last_state[e.id] = e.new_state
             if e.new_state == GRASPED:
@@ -248,33 +262,50 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
     spawned = list(spawned) + before
     audit = {"spawned": len(spawned), "spawned_before_recording": len(before), "in_bin": 0, "missed": 0,
              "on_belt_or_held_at_end": 0, "unaccounted": 0, "unaccounted_ids": [], "dropped_outside_bin": 0,
-             "dropped_outside_bin_ids": []}
+             "dropped_outside_bin_ids": [], "removed": 0, "removed_by": {}, "fates": {f: 0 for f in FATES}}
+    last_truth = rec.truth[-1].stamp if rec.truth else -math.inf
     for b in spawned:
-        # a bottle once held that is anywhere but in the bin (or still held) was dropped outside it
-        if b in grasped and b not in in_bin_at and last_state.get(b) != GRASPED:
-            audit["dropped_outside_bin"] += 1
-            audit["dropped_outside_bin_ids"].append(int(b))
+        st = last_state.get(b, end_state.get(b))
         if b in in_bin_at:
+            fate = "in_bin"
+        elif b in removed_by:
+            fate = "removed"
+        elif b in grasped and last_state.get(b) != GRASPED:
+            fate = "dropped_outside_bin"  # once held, now anywhere but in the bin or the gripper
+        elif b in seen_in_truth and b not in end_state and b not in removed_any:
+            fate = "unaccounted"  # the ground truth lost it, and nothing removed it: it vanished
+        elif st is None:
+            # never seen by the simulator's ground truth, no state: spawned after its last sample
+            # (the run ended first: on the belt), or where did it go?
+            fate = "on_belt_or_held" if rec.truth and spawn_time.get(b, -math.inf) >= last_truth else "unaccounted"
+        elif st in (ON_BELT, GRASPED):
+            fate = "on_belt_or_held"
+        elif st == DISCARDED:
+            fate = "discarded"
+        else:
+            fate = "fallen"
+        audit["fates"][fate] += 1
+        if fate == "in_bin":
             audit["in_bin"] += 1
             continue
-        if b not in last_state and b not in end_state and b not in seen_in_truth:
-            if rec.truth and spawn_time.get(b, -math.inf) >= rec.truth[-1].stamp:
-                # spawned after the last ground-truth sample the recording got: on the belt
-                on_belt_at_end += 1
-                audit["on_belt_or_held_at_end"] += 1
-                continue
-            # never seen by the simulator's ground truth, no state: where did it go?
+        if fate == "removed":
+            audit["removed"] += 1
+            audit["removed_by"][removed_by[b]] = audit["removed_by"].get(removed_by[b], 0) + 1
+            continue
+        if fate == "unaccounted":
             audit["unaccounted"] += 1
             audit["unaccounted_ids"].append(int(b))
             continue
-        st = last_state.get(b, end_state.get(b, ON_BELT))
-        if b in aimed:
-            reason = f"failed pick ({aimed[b]})"
-        elif st == ON_BELT or st == GRASPED:
+        if fate == "dropped_outside_bin":
+            audit["dropped_outside_bin"] += 1
+            audit["dropped_outside_bin_ids"].append(int(b))
+        if fate == "on_belt_or_held" and b not in aimed:
             on_belt_at_end += 1
             audit["on_belt_or_held_at_end"] += 1
             continue  # still coming: not missed yet
-        elif st == DISCARDED:
+        if b in aimed:
+            reason = f"failed pick ({aimed[b]})"
+        elif fate == "discarded":
             reason = "not attempted (passed the belt's end)"
         else:
             reason = f"not attempted ({STATE_NAMES.get(st, st)})"
@@ -349,9 +380,12 @@ def markdown(report: dict, scenario: dict, files: Dict[str, str]) -> str:
     a = r.get("audit")
     if a:
         lines += ["", f"Ground-truth audit: {a['spawned']} spawned = {a['in_bin']} in the bin + {a['missed']} missed + "
-                      f"{a['on_belt_or_held_at_end']} on the belt or held at the end + {a['unaccounted']} unaccounted "
+                      f"{a['on_belt_or_held_at_end']} on the belt or held at the end + {a.get('removed', 0)} removed "
+                      f"{a.get('removed_by') or ''} + {a['unaccounted']} unaccounted "
                       f"{a['unaccounted_ids'] or ''}; dropped outside the bin: {a['dropped_outside_bin']} "
                       f"{a['dropped_outside_bin_ids'] or ''}".rstrip()]
+        if a.get("fates"):
+            lines.append("Fates: " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in a["fates"].items()))
     if r.get("controller_passed"):
         lines += ["", "Bottles the controller let pass (its pick log): " +
                   ", ".join(f"{k} {v}" for k, v in r["controller_passed"].items())]
