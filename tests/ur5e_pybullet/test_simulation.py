@@ -340,6 +340,31 @@ def test_spawning_and_removing_many_bottles_does_not_grow_the_world(sim):
     assert pb.getNumBodies(physicsClientId=sim.client) < 15
 
 
+@pytest.mark.parametrize("filename, why", [
+    ("/etc/passwd", "only package:// URIs"),
+    ("file:///tmp/x.obj", "only package:// URIs"),
+    ("package://no_such_package_here/x.obj", "no package"),
+    ("package://model_spawner/../../../../etc/x.obj", "leaves the package"),
+])
+def test_a_bottle_model_reaching_outside_the_workspace_is_refused(sim, filename, why):
+    evil = URDF_BOTTLE.replace("package://model_spawner/meshes/cylinder.obj", filename)
+    assert evil != URDF_BOTTLE
+    with pytest.raises(B.ModelError, match=why):
+        sim.spawn_bottle(evil, sim.belt_path.point(-0.5, 0.0))
+    assert not sim.bottles.bottles, "nothing was spawned"
+
+
+def test_the_body_pool_is_bounded(sim):
+    """Each new model is a new body (the pool reuses bodies of the same model only): past
+    max_bodies a spawn is refused with why, and the bottles there are kept."""
+    sim.bottles.max_bodies = 3
+    for k in range(3):
+        sim.spawn_bottle(URDF_BOTTLE.replace("<robot ", f"<!-- model {k} --><robot ", 1), sim.belt_path.point(-0.5 + 0.1 * k, 0))
+    with pytest.raises(B.ModelError, match="its limit"):
+        sim.spawn_bottle(URDF_BOTTLE.replace("<robot ", "<!-- model 4 --><robot ", 1), sim.belt_path.point(0.0, 0.0))
+    assert len(sim.bottles.bottles) == 3
+
+
 def test_removed_bottle_records_are_forgotten_after_a_while(sim):
     sim.bottles.keep_removed = 1.0
     b = sim.spawn_bottle(URDF_BOTTLE, sim.belt_path.point(-0.5, 0.0))

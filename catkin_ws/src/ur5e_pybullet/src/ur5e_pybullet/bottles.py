@@ -10,6 +10,7 @@ last state is kept in the record.
 from __future__ import annotations
 
 import math
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
@@ -119,7 +120,7 @@ class BottleRegistry:
     UPRIGHT_TILT = math.radians(30.0)
 
     def __init__(self, pb, client, belt: BeltPath, bin_region: BinRegion, find_package=None,
-                 floor_removal_delay=2.0, bin_removal_delay=2.0, friction=0.6):
+                 floor_removal_delay=2.0, bin_removal_delay=2.0, friction=0.6, max_bodies: int = 300):
         self.pb, self.client = pb, client
         self.belt, self.bin = belt, bin_region
         self.find_package = find_package
@@ -134,6 +135,35 @@ class BottleRegistry:
         self._pool: Dict[str, List[int]] = {}      # model (URDF text) -> parked body ids
         self._body_info: Dict[int, tuple] = {}     # body -> (link masses, visual colours, inertial pose)
         self.keep_removed = 120.0                  # s a removed bottle's record is kept (recent(), faults)
+        # bodies loaded in all (active and parked): a spawn past it is refused, so a flood of
+        # sim/spawn_bottle calls (each a new model, which the pool cannot reuse) cannot exhaust memory
+        self.max_bodies = int(max_bodies)
+
+    def check_model(self, urdf: str) -> None:
+        """Refuse (ModelError) a bottle model that reaches outside the workspace's packages: every
+        file it names (meshes) must be a package:// URI of a package the resolver knows, and stay
+        inside that package's directory."""
+        try:
+            root = ET.fromstring(urdf)
+        except ET.ParseError as e:
+            raise ModelError(f"the bottle model is not valid XML: {e}") from e
+        for el in root.iter():
+            f = el.get("filename")
+            if f is None:
+                continue
+            if not f.startswith("package://"):
+                raise ModelError(f"the bottle model names the file {f!r}: only package:// URIs of the workspace's "
+                                 "packages are loaded")
+            pkg, _, rel = f[len("package://"):].partition("/")
+            try:
+                base = os.path.realpath(self.find_package(pkg)) if self.find_package else None
+            except Exception as e:  # noqa: BLE001  (rospkg raises its own ResourceNotFound)
+                raise ModelError(f"the bottle model names {f!r}: no package {pkg!r} in the workspace") from e
+            if base is None:
+                raise ModelError(f"the bottle model names {f!r} but no package resolver was given")
+            full = os.path.realpath(os.path.join(base, rel))
+            if os.path.commonpath([base, full]) != base:
+                raise ModelError(f"the bottle model names {f!r}, which leaves the package {pkg!r}")
 
     # ---------------------------------------------------------------- spawning
     def spawn(self, t: float, urdf: str, position, quat=(0, 0, 0, 1), name: str = "",
@@ -152,6 +182,11 @@ class BottleRegistry:
             raise ValueError(f"a bottle named '{name}' already exists")
         lip = lip_offset(urdf)
         pooled = self._pool.get(urdf)
+        if not pooled:
+            self.check_model(urdf)
+            if len(self._body_info) >= self.max_bodies:
+                raise ModelError(f"the simulator holds {len(self._body_info)} bottle bodies, its limit "
+                                 f"(max_bodies {self.max_bodies}): remove bottles or reuse a model")
         if pooled:
             body_id = pooled.pop()
             masses, colours, (ipos, iorn) = self._body_info[body_id]

@@ -245,8 +245,8 @@ def train(root: str, out_dir: str, cfg: TrainConfig, log=print, progress: bool =
         history.append(rec)
         log(f"epoch {epoch:3d}  loss {rec['loss']:.4f}  val AP50 {val['ap50']:.4f}  P {val['precision']:.4f}  "
             f"R {val['recall']:.4f}  centre err p50 {val['center_error_px_p50']:.3f} px  ({rec['seconds']:.0f} s)")
-        state = {"model": model.state_dict(), "width": cfg.width, "config": asdict(cfg), "epoch": epoch, "val": val,
-                 "frame_size": size}
+        state = {"model": model.state_dict(), "width": cfg.width, "config": _plain(asdict(cfg)), "epoch": epoch,
+                 "val": _plain(val), "frame_size": _plain(size)}
         torch.save(state, os.path.join(out_dir, "last.pt"))
         key = (val["ap50"], -val["center_error_px_p50"])
         if best is None or key > (best["ap50"], -best["center_error_px_p50"]):
@@ -257,8 +257,25 @@ def train(root: str, out_dir: str, cfg: TrainConfig, log=print, progress: bool =
     return best
 
 
+def _plain(v):
+    """`v` with numpy scalars and arrays as Python numbers and lists: a checkpoint must hold only
+    what torch.load(weights_only=True) accepts (tensors, containers, numbers, strings)."""
+    return json.loads(json.dumps(v, default=lambda x: x.tolist() if hasattr(x, "tolist") else float(x)))
+
+
+def load_checkpoint(path: str) -> dict:
+    """A checkpoint's dict, loaded with weights_only=True: a .pt file is a pickle, and a path a
+    parameter names must not be able to run code (issue 25); one saved before the checkpoints
+    held only plain values is refused with what to do."""
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # noqa: BLE001  (torch raises UnpicklingError or RuntimeError by version)
+        raise ValueError(f"{path}: not loadable as weights only ({type(e).__name__}: {str(e).splitlines()[0]}); "
+                         "retrain, or re-save it with plain values") from e
+
+
 def load_model(path: str) -> Tuple[LipNet, dict]:
-    state = torch.load(path, map_location="cpu", weights_only=False)
+    state = load_checkpoint(path)
     model = LipNet(state.get("width", 24))
     model.load_state_dict(state["model"])
     model.eval()
@@ -383,9 +400,9 @@ def train_refiner(root: str, out_dir: str, detector: str, cfg: RefinerConfig, lo
         log(f"epoch {epoch:3d}  loss {rec['loss']:.4f}  crops {len(X)}  val AP50 {val['ap50']:.4f}  "
             f"P {val['precision']:.4f}  R {val['recall']:.4f}  centre err p50 {val['center_error_px_p50']:.3f} px  "
             f"({rec['seconds']:.0f} s)")
-        state = {"model": model.state_dict(), "width": cfg.width, "config": asdict(cfg), "epoch": epoch, "val": val,
-                 "frame_size": size, "kind": "refiner", "detector": os.path.basename(detector),
-                 "stage1_val": base}
+        state = {"model": model.state_dict(), "width": cfg.width, "config": _plain(asdict(cfg)), "epoch": epoch,
+                 "val": _plain(val), "frame_size": _plain(size), "kind": "refiner", "detector": os.path.basename(detector),
+                 "stage1_val": _plain(base)}
         torch.save(state, os.path.join(out_dir, "refiner_last.pt"))
         with open(os.path.join(out_dir, "refiner_history.json"), "w") as f:
             json.dump(history, f, indent=1)
@@ -395,7 +412,7 @@ def train_refiner(root: str, out_dir: str, detector: str, cfg: RefinerConfig, lo
 def load_refiner(path: str):
     from .refine_net import RefineNet
 
-    state = torch.load(path, map_location="cpu", weights_only=False)
+    state = load_checkpoint(path)
     if state.get("kind") != "refiner":
         raise ValueError(f"{path} holds no refiner weights")
     model = RefineNet(state.get("width", 12))
