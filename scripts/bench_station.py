@@ -16,6 +16,8 @@ def main(argv):
     name = os.path.splitext(os.path.basename(a.scenario))[0]
     out = a.out or tempfile.mkdtemp(prefix=f"station_{name}_")
     rep = run(a.scenario, out, a.seconds, video_seconds=30.0)
+    if rep.get("aborted"):  # not a measurement: say why, keep the report, save nothing
+        raise SystemExit(f"station: the run was aborted, nothing saved; its report is in {out}:\n{rep['aborted']}")
     rep.pop("scenario_values", None)
     rep["report_dir"] = out
     rep["_save_name"] = f"station_{name}"

@@ -21,6 +21,11 @@ records what happened; and writes a report directory:
     grasp_frames/    the raw camera frame at each pick's predicted grasp time (the original's check
                      that the bottle sits centred under the gripper)
 
+A run whose station stops early (a required node, the simulator most often, died) or whose
+simulator's clock stalls for 60 s of wall time ends there: the report of what was recorded is
+still written, with `aborted` saying why (RunWatch); `scripts/bench station` then saves nothing
+and exits non-zero, and so does scripts/demo.
+
 This recorder is the evaluation side: it reads the simulator's ground truth; the controller
 does not.
 """
@@ -33,6 +38,7 @@ import sys
 import threading
 import time
 from collections import deque
+from typing import Optional
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -233,12 +239,16 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
             say(f"station: {len(scn.fault_requests(s))} faults scheduled in the simulator, {len(kills)} detector kills")
         say(f"station: controller up at sim t = {t_start:.1f} s; running {duration:.0f} s")
         last_print = t_start
+        watch, aborted = RunWatch(), None
         while True:
             now = rospy.get_time()
             if now - t_start >= duration:
                 break
-            if not st.alive():
-                raise RuntimeError("the station stopped:\n" + st.tail())
+            aborted = watch.check(st.alive(), now - t_start, time.monotonic())
+            if aborted:  # the run ends here, with the report of what was recorded, saying why
+                aborted += ". The launch's last lines:\n" + st.tail(12)
+                say(f"station: ABORTED: {aborted}")
+                break
             while changes and now - t_start >= changes[0][0]:
                 tc, vc = changes.pop(0)
                 set_speed(speed=vc)
@@ -310,6 +320,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
     rep["scenario_values"] = s
     rep["driver"] = s["driver"]
     rep["pick_log_rows_skipped"] = log_skipped  # lines of the pick log cut or garbled (picklog.read_log)
+    rep["aborted"] = aborted  # None: the run lasted its duration; else why it ended early
     if calibration:
         rep["calibration"] = calibration
         bumps = [e["t"] for e in s["faults"]["camera_bump"]]
@@ -341,6 +352,27 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
     _write_atomic(os.path.join(out_dir, "summary.md"), sr.markdown(rep, s, files))
     say(f"station: report in {out_dir} (launch log {launch_log})")
     return rep
+
+
+class RunWatch:
+    """Whether a run must end early: the station's launch stopped (a required node died: the
+    simulator, most often), or the sim clock stopped advancing for `stall_s` s of wall time while
+    the launch still runs (a hung simulator: a sim-time wait alone would never end)."""
+
+    def __init__(self, stall_s: float = 60.0):
+        self.stall_s = float(stall_s)
+        self._sim, self._wall = None, None
+
+    def check(self, alive: bool, sim_t: float, wall_t: float) -> Optional[str]:
+        """None while the run may go on, else why it must end (sim_t: s since the start)."""
+        if not alive:
+            return f"the station stopped at t = {sim_t:.1f} s (sim): a required node died"
+        if self._sim is None or sim_t > self._sim:
+            self._sim, self._wall = sim_t, wall_t
+        elif wall_t - self._wall > self.stall_s:
+            return (f"the simulator's clock stalled at t = {sim_t:.1f} s (sim) for {wall_t - self._wall:.0f} s of "
+                    "wall time")
+        return None
 
 
 def _write_atomic(path: str, text: str) -> None:

@@ -365,8 +365,11 @@ def markdown(report: dict, scenario: dict, files: Dict[str, str]) -> str:
              f"Scenario: belt {scenario['belt']['speed']:.2f} m/s ({scenario['belt']['shape']}), bottles every "
              f"{scenario['bottles']['spacing'] * 100:.0f} cm, gripper closing time {scenario['gripper']['closing_time']} s, "
              f"seed {scenario['seed']}, {r['sim_seconds']:.0f} s of sim time "
-             f"({r['wall_seconds']:.0f} s wall, real-time factor {r['real_time_factor']}).", "",
-             "| figure | value |", "|---|---|"]
+             f"({r['wall_seconds']:.0f} s wall, real-time factor {r['real_time_factor']}).", ""]
+    if r.get("aborted"):
+        lines += [f"**The run was aborted**: {r['aborted'].splitlines()[0]} The figures cover what was recorded "
+                  "until then.", ""]
+    lines += ["| figure | value |", "|---|---|"]
     for k in ("attempts", "successes", "success_rate", "picks_per_min", "bottles_spawned", "bottles_in_bin",
               "pred_err_mm_p50", "pred_err_mm_p90", "horizon_s_p50", "perception_latency_ms_p50",
               "perception_latency_ms_p99", "idf1", "belt_speed_estimated_p50", "real_time_factor"):
