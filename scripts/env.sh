@@ -20,5 +20,16 @@ else
   export PYTHONNOUSERSITE=1
   : "${ROS_IP:=127.0.0.1}" "${ROS_HOSTNAME:=127.0.0.1}"
   export ROS_IP ROS_HOSTNAME
+  # on the loopback only, C++ nodes too: roscpp's XML-RPC server binds 0.0.0.0 whatever ROS_IP
+  # says; the shim (scripts/loopback_bind.c) makes such binds 127.0.0.1
+  case "$ROS_IP" in
+    127.*|localhost)
+      if [ -f "$_st_root/.venv/lib/loopback_bind.so" ]; then
+        case ":${LD_PRELOAD:-}:" in
+          *":$_st_root/.venv/lib/loopback_bind.so:"*) ;;
+          *) export LD_PRELOAD="$_st_root/.venv/lib/loopback_bind.so${LD_PRELOAD:+:$LD_PRELOAD}" ;;
+        esac
+      fi ;;
+  esac
 fi
 unset _st_root _st_setup

@@ -1,19 +1,59 @@
 #!/usr/bin/env python3
 """rostest, end to end: in auto mode the station picks and places bottles, judged from the
 simulator's physics (bottles reaching the bin's IN_BIN state, /sim/bottle_events), and the
-controller node reads no ground truth (its subscriptions, from the master). With ~expect_prefix
-(an install space), every station package and Python module is found there, not in the source or
-devel trees."""
+controller node reads no ground truth (its subscriptions, from the master); nothing of the
+station listens beyond the loopback (scripts/env.sh binds it there: issue 25). With
+~expect_prefix (an install space), every station package and Python module is found there, not
+in the source or devel trees."""
 import importlib
+import ipaddress
 import os
+import socket
 import time
 import unittest
+import xmlrpc.client
 
 import rosgraph
 import rospkg
 import rospy
 import rostest
 from ur5e_station_msgs.msg import BottleEvent, BottleState, ControllerStatus, PickEvent
+
+
+def _listening(pids):
+    """[(pid, address, port)] of the TCP sockets in LISTEN state the processes `pids` hold
+    (/proc/PID/fd -> socket inodes; /proc/net/tcp and tcp6)."""
+    inode_pid = {}
+    for pid in pids:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                link = os.readlink(f"/proc/{pid}/fd/{fd}")
+                if link.startswith("socket:["):
+                    inode_pid[link[8:-1]] = pid
+        except OSError:
+            continue
+    out = []
+    for table, family in (("/proc/net/tcp", socket.AF_INET), ("/proc/net/tcp6", socket.AF_INET6)):
+        try:
+            lines = open(table).read().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            f = line.split()
+            local, state, inode = f[1], f[3], f[9]
+            if state != "0A" or inode not in inode_pid:  # 0A: LISTEN
+                continue
+            hexaddr, hexport = local.split(":")
+            raw = bytes.fromhex(hexaddr)
+            # /proc prints the address as 32-bit words in host (little-endian) order
+            raw = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))
+            out.append((inode_pid[inode], str(ipaddress.ip_address(socket.inet_ntop(family, raw))), int(hexport, 16)))
+    return out
+
+
+def _loopback(addr: str) -> bool:
+    ip = ipaddress.ip_address(addr)
+    return ip.is_loopback or (ip.version == 6 and ip.ipv4_mapped is not None and ip.ipv4_mapped.is_loopback)
 
 
 class TestPicking(unittest.TestCase):
@@ -30,6 +70,44 @@ class TestPicking(unittest.TestCase):
         w0 = time.time()
         while cls.status is None and time.time() - w0 < 300:
             time.sleep(0.2)
+
+    def test_0_nothing_listens_beyond_the_loopback(self):
+        """Every node of the station (and the master, and roslaunch) listens on the loopback only:
+        nobody on the network can send goals, kill nodes or publish /clock. roscpp's XML-RPC
+        server (xmlrpcpp) binds every interface whatever ROS_IP says; scripts/env.sh preloads
+        scripts/loopback_bind.c's shim for it, and this names such a server apart."""
+        master = rosgraph.Master("/test_picking")
+        pubs, subs, srvs = master.getSystemState()
+        nodes = sorted({n for _, ns in pubs + subs + srvs for n in ns} - {"/test_picking"})
+        pids, names, roscpp_xmlrpc = set(), {}, set()
+        for n in nodes:
+            try:
+                uri = master.lookupNode(n)
+                code, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/test_picking")
+            except Exception:  # noqa: BLE001  (a node gone meanwhile: nothing of it listens)
+                continue
+            if code != 1:
+                continue
+            pids.add(pid)
+            names[pid] = n
+            try:
+                exe = os.path.basename(os.readlink(f"/proc/{pid}/exe"))
+                if not exe.startswith("python"):
+                    roscpp_xmlrpc.add((pid, int(uri.rstrip("/").rsplit(":", 1)[1])))
+                ppid = int(open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[1])
+                pids.add(ppid)  # its parent: roslaunch
+                names.setdefault(ppid, "roslaunch")
+            except (OSError, ValueError, IndexError):
+                pass
+        code, _, mpid = xmlrpc.client.ServerProxy(rosgraph.get_master_uri()).getPid("/test_picking")
+        pids.add(mpid)
+        names[mpid] = "the master"
+        socks = _listening(pids)
+        self.assertTrue(socks, "found no listening socket of the station at all: the check itself is broken")
+        bad = sorted(f"{names.get(pid, pid)} on {addr}:{port}" + (
+            " (roscpp's XML-RPC server: is scripts/env.sh's LD_PRELOAD shim, .venv/lib/loopback_bind.so, in place?)"
+            if (pid, port) in roscpp_xmlrpc else "") for pid, addr, port in socks if not _loopback(addr))
+        self.assertEqual(bad, [], f"listening beyond the loopback: {bad}")
 
     def test_1_controller_reads_no_ground_truth(self):
         self.assertIsNotNone(self.status, "the controller never published its status")
