@@ -412,6 +412,16 @@ def test_each_passed_bottle_gets_the_reason_that_stopped_it(seen, planner):
     led = PassLedger()
     assert choose_auto(fresh, picker, 0.3, q, np.random.default_rng(0), set(), ledger=led) is None
     assert {led.passed(tr.id, 0.0, 0.3).key for tr in fresh.confirmed()} == {"settling"}
+    # the belt settled, but not yet its shape (prediction auto, no fit that tells a curve from a line)
+    from ur5e_controller.tracking.prediction import AutoPredictor
+
+    kept, per.predictor = per.predictor, AutoPredictor()
+    try:
+        led = PassLedger()
+        assert per.ready and choose_auto(per, picker, now, q, np.random.default_rng(0), set(), ledger=led) is None
+        assert {led.passed(tid, 0.0, 1.0).key for tid in ids} == {"shape"}
+    finally:
+        per.predictor = kept
     # too few fresh detections: the first frame after a 2 s gap (the arm away picking)
     gap = Perception(camera(), tcfg.load(), "base")
     frs = pixel_frames(scene, camera(), T, FPS, 6.0, noise_px=0.3, seed=4)

@@ -22,14 +22,14 @@ def lips(t, shift=(0.0, 0.0)):
     return np.stack([x[ok] + shift[0], 0.5 + LAT[ok] + shift[1], np.full(ok.sum(), 0.25)], 1)
 
 
-def feed(m, t0, t1, rate=15.0, shift=(0.0, 0.0), v=None, noise=0.0005, seed=1):
+def feed(m, t0, t1, rate=15.0, shift=(0.0, 0.0), v=None, noise=0.0005, seed=1, straight=True):
     rng = np.random.default_rng(seed)
     v = -V if v is None else v
     alarms = []
     for t in np.arange(t0, t1, 1.0 / rate):
         P = lips(t, shift=shift)
         P[:, :2] += rng.normal(0, noise, (len(P), 2))
-        why = m.update(t, P, v, settled=True)
+        why = m.update(t, P, v(t) if callable(v) else v, settled=True, straight=straight)
         if why:
             alarms.append((t, why))
     return alarms
@@ -79,6 +79,23 @@ def test_a_camera_turned_about_its_axis_turns_the_belts_heading():
     v = -np.array([V[0] * math.cos(a), V[0] * math.sin(a), 0.0])
     alarms = feed(m, 10.0, 12.0, v=v)
     assert alarms and "heading is +2.00 deg" in alarms[0][1]
+
+
+def test_on_a_curved_belt_the_heading_and_centre_line_are_not_watched():
+    """On an arc the belt-velocity estimate's heading follows where the bottles are: 5 degrees
+    over a few seconds with nothing moved. Said curved, the monitor leaves the heading out (the
+    same wander on a belt said straight raises the alarm)."""
+    def wander(t):  # the estimate's heading turning 1 degree a second
+        a = math.radians(1.0 * t)
+        return -np.array([V[0] * math.cos(a), V[0] * math.sin(a), 0.0])
+
+    assert feed(DriftMonitor(DriftConfig(step_mm=100.0)), 0.0, 20.0, v=wander, straight=False) == []
+    alarms = feed(DriftMonitor(DriftConfig(step_mm=100.0)), 0.0, 20.0, v=wander)
+    assert alarms and "heading" in alarms[0][1]
+    m = DriftMonitor()  # a knock is still seen on a curved belt: its jump
+    assert feed(m, 0.0, 5.0, straight=False) == []
+    alarms = feed(m, 5.0, 6.0, shift=(0.0, 0.006), straight=False)
+    assert alarms and "jumped" in alarms[0][1]
 
 
 def test_reset_starts_a_new_reference_and_the_alarm_is_given_once():

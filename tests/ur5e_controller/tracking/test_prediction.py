@@ -154,13 +154,13 @@ def test_auto_prediction_uses_the_arc_on_a_curve_and_constant_velocity_on_a_stra
         sc = Scene(speed=0.1, spacing=0.08, seed=2, **kw)
         frs = frames(sc, 15.0, 10.0, WINDOW, noise=0.0003, seed=4)
         tr, auto = MotionTracker(), tcfg.make_predictor(tcfg.load(), "auto")
-        assert isinstance(auto, AutoPredictor)
+        assert isinstance(auto, AutoPredictor) and not auto.settled
         lab = {}
         for t, P, L in frs:
             tracks = tr.update(t, P, window_checker(WINDOW))
             auto.update(tracks, tr.belt_velocity(t), t)
             for p, lb in zip(P, L):
                 lab[(t, p[0], p[1])] = lb
-        assert auto.choice == want, (shape, auto.reason)
+        assert auto.choice == want and auto.settled, (shape, auto.reason)
         e = errors(sc, tr, auto, lab, frs[-1][0])
         assert e.max() < 0.003, (shape, e)

@@ -34,6 +34,7 @@ import numpy as np
 #: reason keys (PickEvent.cause of a "passed" event, and the pick log's `cause` column) and their words
 REASONS = {
     "settling": "no settled belt estimate",
+    "shape": "the belt's shape not measured yet",
     "no_frame": "no fresh camera frame",
     "few_hits": "too few detections",
     "few_fresh": "too few fresh detections",

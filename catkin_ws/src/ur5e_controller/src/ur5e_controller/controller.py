@@ -454,6 +454,12 @@ def choose_auto(perception: Perception, picker: PickPlanner, now: float, q_now, 
                 r = reason("no_frame", f"the newest is {now - perception.last_stamp:.2f} s old")
             ledger.note_all([t.id for t in perception.confirmed() if t.id not in done], r)
         return None
+    pred = getattr(perception, "predictor", None)
+    if not getattr(pred, "settled", True):  # prediction auto: is the belt straight or curved?
+        if ledger is not None:
+            ledger.note_all([t.id for t in perception.confirmed() if t.id not in done],
+                            reason("shape", f"{pred.reason}"))
+        return None
     if lookahead is None:
         lookahead = picker.expected_horizon
     cands = []

@@ -407,8 +407,10 @@ class ControllerNode:
             if self.drift_on and self.cycle.state not in (State.CHECKING, State.CALIBRATING):
                 b = self.perception.belt
                 rec = self.perception.camera.reconstruct(pixels, T, self.perception.lip_z)
+                pred = self.perception.predictor  # a curved belt: its heading and centre line are not watched
+                straight = getattr(pred, "choice", getattr(pred, "name", "")) != "arc"
                 why = self.drift.update(stamp, rec.valid_points(), b.velocity if b is not None else None,
-                                        self.perception.ready)
+                                        self.perception.ready, straight=straight)
         if self.drift_on and why and self._check_due is None:
             rospy.logwarn("controller: drift monitor: %s: checking the calibration", why)
             self._check_due = f"drift: {why}"

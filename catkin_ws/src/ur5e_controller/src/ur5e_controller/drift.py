@@ -18,6 +18,13 @@ passed check? From data the controller already has, at the observation pose:
    direction moves it by the camera's height times the tilt. Its noise is the jitter over the
    square root of the bottles seen (+-2 cm and 25 bottles: about 2.3 mm).
 
+Signals 2 and 3 hold on a straight belt only: on a curved one the belt-velocity estimate's
+heading and the lips' mean across a straight line change with where on the arc the bottles are
+in view (on the 0.6 m arc the heading wandered 5.5 degrees in the first 16 s with nothing moved).
+The caller says whether the belt is straight (`straight`, from its predictor's choice); on a
+curved belt only the jumps are watched, and the references of 2 and 3 start again when it is
+straight.
+
 A jump raises the alarm when it lasts: the `confirm` frames after it are still off the frame
 before it by as much (a single glitched frame jumps there and back). A heading beyond its
 threshold in `confirm` consecutive frames raises it too. The caller then runs the full check;
@@ -72,6 +79,12 @@ class DriftMonitor:
         self._prev: Optional[Tuple[float, np.ndarray]] = None
         self._pending = None         # (stamp, lips, dt, offset) of the frame before an unconfirmed jump
         self._confirmed = self._waited = 0
+        self._reset_belt_references()
+        self.alarm: Optional[str] = None
+        self.last_offset_mm = (math.nan, math.nan)   # (along, across) of the last pair
+
+    def _reset_belt_references(self):
+        """The heading's and the centre line's references start again."""
         self._ref_heading: Optional[float] = None
         self._headings = []          # (stamp, heading rad) while the reference is being measured
         self._ref_start: Optional[float] = None
@@ -79,14 +92,14 @@ class DriftMonitor:
         self._across = []            # (stamp, mean across-belt position m) of frames
         self._ref_across: Optional[float] = None
         self.last_lateral_mm = math.nan               # the centre line's shift off the reference
-        self.alarm: Optional[str] = None
-        self.last_offset_mm = (math.nan, math.nan)   # (along, across) of the last pair
         self.last_heading_deg = math.nan              # the last estimate's heading off the reference
 
-    def update(self, stamp: float, points: np.ndarray, velocity: Optional[np.ndarray], settled: bool) -> Optional[str]:
+    def update(self, stamp: float, points: np.ndarray, velocity: Optional[np.ndarray], settled: bool,
+               straight: bool = True) -> Optional[str]:
         """One frame at the observation pose: its lips (N, 3) and the belt's velocity estimate
-        (None or not settled: no heading and no carrying forward). Returns the alarm's reason
-        when it is raised now (once; then `alarm` holds it until reset)."""
+        (None or not settled: no heading and no carrying forward); `straight`: the belt is
+        straight (else the heading and the centre line are not watched). Returns the alarm's
+        reason when it is raised now (once; then `alarm` holds it until reset)."""
         if self.alarm is not None:
             return None
         P = np.asarray(points, float).reshape(-1, 3)
@@ -96,9 +109,11 @@ class DriftMonitor:
         why = None
         if moving and self._prev is not None and len(P) and len(self._prev[1]):
             why = self._jump(stamp, P, v)
-        if moving:
+        if moving and straight:
             why = why or self._heading(stamp, v)
             why = why or self._lateral(stamp, P)
+        elif not straight:
+            self._reset_belt_references()
         self._prev = (float(stamp), P)
         if why is not None:
             self.alarm = why

@@ -538,6 +538,9 @@ class AutoPredictor(Predictor):
         if not self.arc.update(tracks, belt, stamp):  # updates self.cv too; True when it refitted
             return
         m = self.arc.model
+        if m is None and self.arc.reason.startswith(("not enough detections", "the detections cover too little")):
+            return  # too little seen yet to tell a curve from a line: no vote
+        self._fits += 1
         curved = m is not None and m.radius <= self.max_radius and m.rms <= self.max_rms
         if curved:
             self.line_rms = self._line_rms(tracks, stamp if stamp is not None else m.stamp)
@@ -555,6 +558,13 @@ class AutoPredictor(Predictor):
                                                                    f"{1000 * self.line_rms:.1f} mm"
                                                                    if m is not None else self.arc.reason)
                            + "): constant velocity")
+
+    @property
+    def settled(self) -> bool:
+        """Has the belt's shape been measured: `confirm` fits that could tell a curve from a line
+        (the controller picks only then: a first pick on a curved belt with constant velocity's
+        prediction closes on nothing)."""
+        return self._fits >= self.confirm
 
     def _line_rms(self, tracks, stamp: float) -> float:
         """rms (m) of the confirmed tracks' points (the arc fit's window) about a straight line
