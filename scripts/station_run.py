@@ -49,7 +49,8 @@ DEFAULT_SCENARIO = os.path.join(ROOT, "catkin_ws", "src", "ur5e_station_tools", 
 def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: float = 60.0,
         extra_args: dict = None, quiet: bool = False, on_tick=None) -> dict:
     """One run; on_tick(station, sim seconds since the start), if given, is called about every
-    50 ms of wall time while it runs (the soak benchmark samples memory with it)."""
+    50 ms of wall time while it runs (the soak benchmark samples memory with it); the run ends
+    early when it returns "stop"."""
     import numpy as np
 
     from stationlib import Station, progress, wait_for_clock
@@ -281,8 +282,8 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
                         cv2.drawMarker(img, (w // 2, h // 2), (0, 0, 255), cv2.MARKER_CROSS, 30, 1)
                         cv2.imwrite(os.path.join(out_dir, "grasp_frames", f"{name}_t{pt:.2f}.jpg"), img)
                         pending_frames.remove((pt, name))
-            if on_tick is not None:
-                on_tick(st, now - t_start)
+            if on_tick is not None and on_tick(st, now - t_start) == "stop":
+                break  # the caller has what it needs (bench profile)
             if now - last_print >= 10.0:
                 last_print = now
                 c = status[0]
