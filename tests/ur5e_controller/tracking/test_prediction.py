@@ -164,3 +164,43 @@ def test_auto_prediction_uses_the_arc_on_a_curve_and_constant_velocity_on_a_stra
         assert auto.choice == want and auto.settled, (shape, auto.reason)
         e = errors(sc, tr, auto, lab, frs[-1][0])
         assert e.max() < 0.003, (shape, e)
+
+
+def test_auto_prediction_keeps_the_arc_with_hysteresis_and_votes_only_over_enough_belt(monkeypatch):
+    """Chosen at 0.5 x the lines' rms, kept up to 0.8 x (a fit after a pick gave 0.52 on the 0.6 m
+    arc); and no vote while the tracks cover under min_length of the belt."""
+    import numpy as np
+
+    from ur5e_controller.tracking.prediction import ArcModel, AutoPredictor
+
+    auto = AutoPredictor(confirm=2)
+    state = {"rms": 0.0003, "lines": 0.002, "length": 0.30}
+    monkeypatch.setattr(auto.arc, "update", lambda *a, **k: True)
+    monkeypatch.setattr(auto, "_line_rms", lambda tracks, stamp: state["lines"])
+    monkeypatch.setattr(auto, "_length", lambda tracks, stamp: state["length"])
+
+    def fit(t):
+        auto.arc.model = ArcModel(np.zeros(2), 0.6, 0.17, state["rms"], 100, 5, 0.5, t)
+        auto.update([], None, t)
+
+    state["length"] = 0.10
+    fit(1.0)
+    fit(1.5)
+    assert not auto.settled and auto.choice == "constant_velocity", "no vote over 0.10 m of belt"
+    state["length"] = 0.30
+    fit(2.0)
+    fit(2.5)
+    assert auto.settled and auto.choice == "arc"
+    state["rms"] = 0.0014  # 1.4 mm against the lines' 2.7: 0.52, kept
+    state["lines"] = 0.0027
+    fit(3.0)
+    fit(3.5)
+    assert auto.choice == "arc", auto.reason
+    state["rms"] = 0.0025  # 0.93 of the lines: a straight belt's
+    fit(4.0)
+    fit(4.5)
+    assert auto.choice == "constant_velocity", auto.reason
+    state["rms"] = 0.0014  # 0.52 is not enough to choose the arc again
+    fit(5.0)
+    fit(5.5)
+    assert auto.choice == "constant_velocity", auto.reason

@@ -514,18 +514,27 @@ class AutoPredictor(Predictor):
     the 0.3 m view departs 19 mm from its chord and no line comes near it.
 
     max_radius 3 m: the station's arcs are 0.6 m; over a 0.3 m view a 3 m arc departs 4 mm from
-    its chord, about what constant velocity's prediction tolerates (docs/tracking.md)."""
+    its chord, about what constant velocity's prediction tolerates (docs/tracking.md).
+
+    A fit votes only once the tracks cover `min_length` (0.15 m) of the belt along its direction:
+    over less a 0.6 m arc departs under 5 mm from its chord, and the first fits of a run (short
+    tracks) found "no curvature" on the arc, which made the choice settled on constant velocity
+    and the first pick closed on nothing. And the line test has hysteresis: the arc is chosen at
+    line_ratio (0.5), kept up to line_ratio_keep (0.8): on the 0.6 m arc a fit after a pick gave
+    1.4 mm against lines' 2.7 mm (0.52), which without it switched back to constant velocity for
+    the next pick, which missed; a straight belt's curve fits no better than its lines (about 1)."""
 
     name = "auto"
 
     def __init__(self, constant_velocity: Optional[dict] = None, arc: Optional[dict] = None, max_radius: float = 3.0,
-                 max_rms: float = 0.004, confirm: int = 2, line_ratio: float = 0.5):
+                 max_rms: float = 0.004, confirm: int = 2, line_ratio: float = 0.5, line_ratio_keep: float = 0.8,
+                 min_length: float = 0.15):
         super().__init__()
         self.cv = ConstantVelocityPredictor(**(constant_velocity or {}))
         # the arc's own fallback (before its first fit) is the same predictor
         self.arc = ArcPredictor(**(arc or {}), fallback=self.cv)
         self.max_radius, self.max_rms, self.confirm = float(max_radius), float(max_rms), int(confirm)
-        self.line_ratio = float(line_ratio)
+        self.line_ratio, self.line_ratio_keep, self.min_length = float(line_ratio), float(line_ratio_keep), float(min_length)
         self.line_rms = math.nan
         self.choice = "constant_velocity"
         self.reason = "constant velocity until the tracks' paths are fitted"
@@ -540,11 +549,15 @@ class AutoPredictor(Predictor):
         m = self.arc.model
         if m is None and self.arc.reason.startswith(("not enough detections", "the detections cover too little")):
             return  # too little seen yet to tell a curve from a line: no vote
+        t_fit = stamp if stamp is not None else (m.stamp if m is not None else None)
+        if t_fit is None or self._length(tracks, t_fit) < self.min_length:
+            return  # the tracks cover too short a stretch of the belt to tell: no vote
         self._fits += 1
         curved = m is not None and m.radius <= self.max_radius and m.rms <= self.max_rms
         if curved:
-            self.line_rms = self._line_rms(tracks, stamp if stamp is not None else m.stamp)
-            curved = m.rms <= self.line_ratio * self.line_rms
+            self.line_rms = self._line_rms(tracks, t_fit)
+            ratio = self.line_ratio_keep if self.choice == "arc" else self.line_ratio
+            curved = m.rms <= ratio * self.line_rms
         vote = "arc" if curved else "constant_velocity"
         self._votes = self._votes + 1 if vote == self._vote else 1
         self._vote = vote
@@ -565,6 +578,21 @@ class AutoPredictor(Predictor):
         (the controller picks only then: a first pick on a curved belt with constant velocity's
         prediction closes on nothing)."""
         return self._fits >= self.confirm
+
+    def _length(self, tracks, stamp: float) -> float:
+        """m of the belt the confirmed tracks' points (the arc fit's window) cover along their
+        principal direction."""
+        pts = [tr.measured_arrays(since=stamp - self.arc.window)[1][:, :2] for tr in tracks if tr.confirmed]
+        pts = [p for p in pts if len(p)]
+        if not pts:
+            return 0.0
+        q = np.concatenate(pts)
+        q = q - q.mean(axis=0)
+        if len(q) < 2:
+            return 0.0
+        _, _, vt = np.linalg.svd(q, full_matrices=False)
+        d = q @ vt[0]
+        return float(d.max() - d.min())
 
     def _line_rms(self, tracks, stamp: float) -> float:
         """rms (m) of the confirmed tracks' points (the arc fit's window) about a straight line
