@@ -31,7 +31,8 @@ def recording():
         ids = np.array(sorted(states))
         rec.truth.append(sr.TruthSample(t, ids, np.array([lip(i, t) for i in ids]), np.array([states[i] for i in ids])))
     rec.events += [sr.BottleEvent(0.0, i, "spawned", sr.ON_BELT) for i in (1, 2, 3, 4)]
-    rec.events += [sr.BottleEvent(12.0, 1, "state", sr.IN_BIN), sr.BottleEvent(40.0, 3, "state", sr.DISCARDED)]
+    rec.events += [sr.BottleEvent(8.0, 1, "state", sr.GRASPED), sr.BottleEvent(12.0, 1, "state", sr.IN_BIN),
+                   sr.BottleEvent(40.0, 3, "state", sr.DISCARDED)]
     # pick 1: bottle 1, predicted 2 mm off, placed (in the bin at 12 s)
     rec.picks.append(sr.Pick(1, 11, sent=5.0, result=11.0, success_reported=True, cause="", reason="",
                              predicted=lip(1, 7.5) + [0.002, 0, 0], predicted_time=7.5, horizon=2.5))
@@ -68,6 +69,18 @@ def test_reported_success_without_a_bottle_in_the_bin_is_not_a_success():
     r = sr.build(rec)["report"]
     assert r["successes"] == 1
     assert r["misses_by_cause"]["place"] == 1
+
+
+def test_a_miss_is_not_credited_with_the_next_picks_bottle():
+    """Pick 2 closes on nothing and ends at 18 s; pick 3 starts at 18.5 s and puts bottle 4 in the
+    bin at 21 s, inside pick 2's 4 s window: that bottle is pick 3's (the gripper took it during
+    pick 3), and pick 2 stays a miss."""
+    rec = recording()
+    rec.picks[2] = sr.Pick(3, 14, sent=18.5, result=22.0, success_reported=True, cause="", reason="",
+                           predicted=lip(4, 19.5), predicted_time=19.5, horizon=1.0)
+    rec.events += [sr.BottleEvent(19.5, 4, "state", sr.GRASPED), sr.BottleEvent(21.0, 4, "state", sr.IN_BIN)]
+    rows = {r["attempt"]: r for r in sr.build(rec)["picks"]}
+    assert not rows[2]["success"] and rows[3]["success"] and rows[3]["binned_bottle"] == 4, rows
 
 
 def test_every_bottle_not_in_the_bin_gets_a_reason():

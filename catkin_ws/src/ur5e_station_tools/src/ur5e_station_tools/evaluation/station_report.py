@@ -9,8 +9,11 @@ Inputs, all in the world frame and sim time:
     frames:   the controller's tracks (/controller/tracks) per used camera frame, with the
               camera's pose and model at the stamp (for which bottles were in view)
 
-A pick succeeds when a bottle enters the bin (the simulator's IN_BIN state: inside the bin's
-walls, from its contacts and pose) between the goal and a few seconds after its result. Each pick
+A pick succeeds when a bottle the gripper took during the pick (the simulator's GRASPED state,
+between the goal and its result) enters the bin (IN_BIN: inside the bin's walls, from its
+contacts and pose) by a few seconds after the result. (Without the grasp, a miss followed within a
+second by the next pick was credited with the next pick's bottle, and every pick after it with
+the one after: on arc_auto_1.6.yaml 44 of 44 where the gripper had closed on nothing five times.) Each pick
 is matched to the ground-truth bottle nearest the predicted lip at the predicted time; the
 distance is the prediction error at grasp time. Failed picks are counted by cause: the
 controller's (prediction, timing, reach, grasp, place), except that a "grasp" failure whose
@@ -188,6 +191,7 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
     duration = max(rec.t_end - rec.t_start, 1e-9)
     in_bin_at: Dict[int, float] = {}
     spawned, last_state, grasped, spawn_time = [], {}, set(), {}
+    grasped_at: Dict[int, List[float]] = {}   # when each bottle was taken by the gripper
     removed_by: Dict[int, str] = {}   # by a service call (not the simulator's own clean-up)
     removed_any = set()
     for e in rec.events:
@@ -202,6 +206,7 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
             last_state[e.id] = e.new_state
             if e.new_state == GRASPED:
                 grasped.add(e.id)
+                grasped_at.setdefault(e.id, []).append(e.stamp)
             if e.new_state == IN_BIN and e.id not in in_bin_at:
                 in_bin_at[e.id] = e.stamp
     picks = sorted(rec.picks, key=lambda p: p.result)
@@ -217,7 +222,11 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
         goal_err = err if err is None or p.goal_predicted is None else err + (p.predicted - p.goal_predicted)
         corrected += p.goal_predicted is not None
         start = p.sent if p.sent is not None else p.result
-        binned = [b for b, t in in_bin_at.items() if start <= t <= p.result + bin_window and b not in used_bins]
+        # the bottle this pick placed: taken by the gripper during the pick and in the bin by a
+        # few seconds after its result (a bottle the next pick placed soon after a miss is not it)
+        binned = [b for b, t in sorted(in_bin_at.items(), key=lambda kv: kv[1])
+                  if start <= t <= p.result + bin_window and b not in used_bins
+                  and any(start <= tg <= p.result for tg in grasped_at.get(b, ()))]
         ok = bool(binned)
         if ok:
             used_bins.add(binned[0])
