@@ -204,3 +204,23 @@ def test_auto_prediction_keeps_the_arc_with_hysteresis_and_votes_only_over_enoug
     fit(5.0)
     fit(5.5)
     assert auto.choice == "constant_velocity", auto.reason
+
+
+@pytest.mark.parametrize("keep, kept", [(30.0, True), (0.0, False)])
+def test_the_arc_outlasts_a_gap_of_the_camera(keep, kept):
+    """The arm away picking for 6.5 s: the first refit after it has a frame or two, too few to fit.
+    The fitted arc is kept (keep_model); with keep_model 0 the first predictions after the gap
+    fall back to constant velocity, whose tangent runs off the arc."""
+    from ur5e_controller.tracking.prediction import ArcPredictor
+
+    sc = Scene(speed=0.1, spacing=0.08, seed=2, shape="arc", radius=0.6)
+    frs = frames(sc, 15.0, 20.0, WINDOW, noise=0.0003, seed=4)
+    tr, arc = MotionTracker(), ArcPredictor(keep_model=keep)
+    before = [f for f in frs if f[0] < 10.0]
+    after = [f for f in frs if f[0] >= 16.5][:3]
+    for t, P, _L in before + after:
+        tracks = tr.update(t, P, window_checker(WINDOW))
+        arc.update(tracks, tr.belt_velocity(t), t)
+    assert (arc.model is not None) == kept, arc.reason
+    p = arc.predict(max(tr.tracks, key=lambda x: x.last_seen), horizon=2.0)
+    assert (p.status == "ok") == kept, p.status

@@ -54,5 +54,6 @@ prediction:
          min_length: 0.15}                             # votes once the tracks cover 0.15 m of the belt
   constant_velocity: {window: 2.0, max_points: 60, sigma_floor: 0.0003, use_belt: true}
   trajectory_analog: {max_offset: 0.05, smooth: 5, min_reference_points: 5, library_size: 60}
-  arc: {window: 6.0, max_points_per_track: 30, min_points: 12, max_radius: 10.0, min_span: 0.05, refit_period: 0.5, track_window: 2.0}
+  arc: {window: 6.0, max_points_per_track: 30, min_points: 12, max_radius: 10.0, min_span: 0.05, refit_period: 0.5, track_window: 2.0,
+        keep_model: 30.0}        # s a fitted arc outlasts refits short of data (the camera away picking)
   belt_motion: {window: 2.0, max_points: 60}

@@ -375,6 +375,9 @@ class ArcPredictor(Predictor):
         track_window: s of the predicted track's own history used for its radius and phase.
         fallback: the constant-velocity predictor used before the first fit and when none is
             found (a new one if not given; update() updates it).
+        keep_model: s a fitted arc is kept through refits that lack the data to fit (too few
+            detections, too little arc: the camera looked away while the arm picked); a refit
+            that finds the belt straight replaces it at once.
 
     update() returns True when it refitted the model (every refit_period s).
     """
@@ -383,7 +386,7 @@ class ArcPredictor(Predictor):
 
     def __init__(self, window: float = 6.0, max_points_per_track: int = 30, min_points: int = 12, max_radius: float = 10.0,
                  min_span: float = 0.05, refit_period: float = 0.5, track_window: float = 2.0,
-                 fallback: Optional["ConstantVelocityPredictor"] = None):
+                 fallback: Optional["ConstantVelocityPredictor"] = None, keep_model: float = 30.0):
         super().__init__()
         self.window, self.max_points_per_track = float(window), int(max_points_per_track)
         self.min_points, self.max_radius = int(min_points), float(max_radius)
@@ -392,6 +395,7 @@ class ArcPredictor(Predictor):
         self.reason = "no fit yet"
         self._last_fit = -math.inf
         self._cv = fallback if fallback is not None else ConstantVelocityPredictor()
+        self.keep_model = float(keep_model)
 
     def update(self, tracks=(), belt=None, stamp=None) -> bool:
         super().update(tracks, belt, stamp)
@@ -401,7 +405,14 @@ class ArcPredictor(Predictor):
             stamp = max((t.last_seen for t in tracks), default=-math.inf)
         if stamp - self._last_fit >= self.refit_period:
             self._last_fit = stamp
-            self.model = self.fit(tracks, stamp)
+            new = self.fit(tracks, stamp)
+            lacking = new is None and self.reason.startswith(("not enough detections", "the detections cover too little"))
+            if lacking and self.model is not None and stamp - self.model.stamp <= self.keep_model:
+                # the belt did not change shape while the camera looked away (a pick): the first
+                # refit after it, on a few frames, must not drop the arc for constant velocity,
+                # whose tangent runs ~33 mm off a 0.6 m arc over a 2 s horizon (arc_auto_1.6's misses)
+                return True
+            self.model = new
             return True
         return False
 
