@@ -156,8 +156,7 @@ class TestStation(unittest.TestCase):
     # ------------------------------------------------------------------ tests
     def test_01_clock_advances(self):
         t0 = rospy.get_time()
-        time.sleep(1.0)
-        self.assertGreater(rospy.get_time() - t0, 0.2, "sim time barely moves")
+        wait_for(lambda: rospy.get_time() - t0 > 0.2, 30, "sim time to advance 0.2 s")
 
     def test_02_joint_states_at_least_100_hz_sim_time(self):
         self.js.take()
@@ -324,8 +323,7 @@ class TestStation(unittest.TestCase):
         self.assertFalse(self.belt(math.nan).success)
         # still alive and still working
         t0 = rospy.get_time()
-        time.sleep(0.5)
-        self.assertGreater(rospy.get_time(), t0, "sim stopped after bad input")
+        wait_for(lambda: rospy.get_time() > t0, 30, "sim time to advance after bad input")
         res = self.send_joints(self.joints(), 0.5)
         self.assertEqual(self.arm.get_state(), GoalStatus.SUCCEEDED, res.error_string)
 

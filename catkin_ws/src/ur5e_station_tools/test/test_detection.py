@@ -92,8 +92,10 @@ class TestDetection(unittest.TestCase):
 
     def test_2_frames_are_streamed_with_their_stamps(self):
         self.stream.clear()
-        time.sleep(2.0)
-        self.assertGreater(len(self.stream), 5, "no streamed detections")
+        deadline = time.time() + 60.0  # a wall-clock backstop: on a loaded machine 2 s held 5 frames
+        while len(self.stream) <= 5 and time.time() < deadline:
+            time.sleep(0.05)
+        self.assertGreater(len(self.stream), 5, f"{len(self.stream)} streamed detection messages in 60 s")
         d = self.stream[-1]
         self.assertGreater(d.header.stamp.to_sec(), 0)
         self.assertEqual(len(d.u), len(d.score))
