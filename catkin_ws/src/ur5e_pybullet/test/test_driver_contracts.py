@@ -116,6 +116,11 @@ class TestDriverContracts(unittest.TestCase):
         return np.array([m.position[m.name.index(n)] for n in ARM])
 
     def gap(self):
+        """The fingers' gap from a gripper joint state stamped now or later in sim time (on a
+        loaded machine the last one received can be from before the motion ended)."""
+        now = rospy.get_time()
+        wait_for(lambda: self.gjs.last() is not None and self.gjs.last().header.stamp.to_sec() >= now, 5,
+                 "a gripper joint state stamped after now")
         m = self.gjs.last()
         return m.position[m.name.index(FINGERS[0])] + m.position[m.name.index(FINGERS[1])]
 
