@@ -41,22 +41,10 @@ CATEGORIES = [
 
 
 def _tree(root_pid):
-    """root_pid and its descendants (from /proc)."""
-    kids = {}
-    for d in os.listdir("/proc"):
-        if not d.isdigit():
-            continue
-        try:
-            ppid = int(open(f"/proc/{d}/stat").read().rsplit(")", 1)[1].split()[1])
-        except (OSError, IndexError, ValueError):
-            continue
-        kids.setdefault(ppid, []).append(int(d))
-    out, todo = [], [root_pid]
-    while todo:
-        p = todo.pop()
-        out.append(p)
-        todo.extend(kids.get(p, []))
-    return out
+    """root_pid and its descendants (bench_soak's /proc walk)."""
+    from bench_soak import _children
+
+    return [root_pid] + _children(root_pid)
 
 
 def _cpu_s(pid):
