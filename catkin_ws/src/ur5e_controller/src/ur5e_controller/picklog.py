@@ -75,7 +75,6 @@ class PickLog:
         self._fd: Optional[int] = None
         self.pending: List[bytes] = []
         self.error: Optional[str] = None
-        self.rows_written = 0
         try:
             os.makedirs(os.path.dirname(self.path), exist_ok=True)
             new = not os.path.exists(self.path) or os.path.getsize(self.path) == 0
@@ -137,7 +136,6 @@ class PickLog:
                 while self.pending:
                     self._write_all(self.pending[0], sync)
                     self.pending.pop(0)
-                    self.rows_written += 1
                 self.error = None
             except OSError as e:
                 self.error = (f"cannot write the pick log {self.path}: {e.strerror or e} "
