@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from ur5e_pybullet.errors import TrajectoryError
-from ur5e_pybullet.trajectory import PiecewiseTrajectory, Waypoint, validate_points
+from ur5e_pybullet.trajectory import PiecewiseTrajectory, Waypoint, start_reference, validate_points
 
 N = 6
 LO, HI, VMAX = -np.full(N, 6.28), np.full(N, 6.28), np.full(N, 3.14)
@@ -85,3 +85,20 @@ def test_wrong_sizes_and_missing_positions_are_refused():
 
 def test_a_valid_trajectory_passes():
     validate_points([wp(1.0, 0.5, 0.1), wp(2.0, 1.0, 0.0)], LO, HI, VMAX, np.zeros(N), NAMES)
+
+
+def test_a_stamp_just_passed_takes_over_from_the_old_setpoint():
+    """A follow correction stamped at t_switch may arrive a few ms after it: its point at time 0
+    is the old trajectory's setpoint at the stamp, not where the arm has moved on to since, and
+    the joint_trajectory_controller takes it over (CI, 2026-12-18: REJECTED "point 0 has
+    time_from_start 0 but is not the current position")."""
+    old = PiecewiseTrajectory.from_waypoints([wp(2.0, 1.0, 0.0)], np.zeros(N), np.zeros(N))
+    t_switch, now = 1.0, 1.02                       # the goal arrives 20 ms after its stamp
+    q_switch = old.sample(t_switch)[0]
+    q_now = old.sample(now)[0]
+    assert np.max(np.abs(q_now - q_switch)) > 1e-3   # the arm moved on: the old rule refused it
+    ref = start_reference(t_switch, q_now, old.sample)
+    validate_points([Waypoint(0.0, q_switch), wp(2.0, 1.0)], LO, HI, VMAX, ref, NAMES)
+    # an unstamped goal still starts where the arm is
+    with pytest.raises(TrajectoryError, match="not the current position"):
+        validate_points([Waypoint(0.0, q_switch)], LO, HI, VMAX, start_reference(0.0, q_now, old.sample), NAMES)

@@ -96,7 +96,7 @@ from .errors import SimError, TrajectoryError
 from .faults import DRIVER_KINDS, FaultError, load_schedule, make_fault, params_from_yaml
 from .robotiq import STATUS_RATE, Registers2F85, ServerLogic, ServerParams
 from .simulation import ARM_JOINTS, SimConfig, Simulation
-from .trajectory import PiecewiseTrajectory, validate_points
+from .trajectory import PiecewiseTrajectory, start_reference, validate_points
 from .ur_driver import NOT_RUNNING, DriverError, JointStateResampler, URRobot
 
 MAX_SPAWN_DISTANCE = 50.0  # m from the world origin along any axis: a spawn further away is refused
@@ -497,9 +497,9 @@ class SimBridge:
                 q_now = self._snapshot[0].copy()
             start = goal.trajectory.header.stamp.to_sec()
             now = self.sim.t
-            # a trajectory stamped ahead starts from where the arm will be then (it goes on along
-            # what it does until the stamp: trajectory replacement)
-            q_ref = self.sim.arm.setpoint_at(start)[0] if start > now else q_now
+            # a stamped trajectory starts from where the arm is commanded at its stamp (it goes on
+            # along what it does until then: trajectory replacement), also a stamp just passed
+            q_ref = start_reference(start, q_now, self.sim.arm.setpoint_at)
             validate_points(pts, self.lower, self.upper, self.vmax, q_ref, expected)
             if start > 0 and start + pts[-1].t < now:
                 raise TrajectoryError(

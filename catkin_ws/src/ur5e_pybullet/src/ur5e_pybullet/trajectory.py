@@ -157,6 +157,18 @@ def _eval(c: np.ndarray, tau: float):
     return q, qd, qdd
 
 
+def start_reference(stamp: float, q_now: np.ndarray, setpoint_at) -> np.ndarray:
+    """Where a new goal's first segment starts (what :func:`validate_points` checks it against).
+
+    A stamped goal takes over at its stamp from what the arm is commanded then
+    (``setpoint_at(stamp)``), also when the stamp has just passed on arrival: the
+    joint_trajectory_controller's trajectory replacement drops the points already passed and
+    goes on from the old trajectory's setpoint, it does not refuse them. An unstamped goal starts
+    from where the arm is (``q_now``).
+    """
+    return np.asarray(setpoint_at(stamp)[0] if stamp > 0 else q_now, float)
+
+
 def validate_points(
     points: Sequence[Waypoint],
     lower: np.ndarray,
