@@ -180,7 +180,7 @@ def test_auto_prediction_keeps_the_arc_with_hysteresis_and_votes_only_over_enoug
     monkeypatch.setattr(auto, "_length", lambda tracks, stamp: state["length"])
 
     def fit(t):
-        auto.arc.model = ArcModel(np.zeros(2), 0.6, 0.17, state["rms"], 100, 5, 0.5, t)
+        auto.arc.fitted = ArcModel(np.zeros(2), 0.6, 0.17, state["rms"], 100, 5, 0.5, t)
         auto.update([], None, t)
 
     state["length"] = 0.10
@@ -224,3 +224,45 @@ def test_the_arc_outlasts_a_gap_of_the_camera(keep, kept):
     assert (arc.model is not None) == kept, arc.reason
     p = arc.predict(max(tr.tracks, key=lambda x: x.last_seen), horizon=2.0)
     assert (p.status == "ok") == kept, p.status
+
+
+def test_auto_prediction_tells_short_arc_tracks_from_parallel_lines():
+    """Tracks seen over a few centimetres each, spread over 0.2 m of a 0.6 m arc: each is straight
+    to within the noise, so a line per track fits as well as the circles (arc_auto_2.0.yaml,
+    2026-12-18: "radius 1.38 m, rms 0.4 mm, lines 0.4 mm" and back to constant velocity). Parallel
+    lines cannot follow the tracks' turning directions; on a straight belt they fit as well as the
+    circles (no arc chosen)."""
+    from ur5e_controller.tracking.prediction import AutoPredictor
+
+    rng = np.random.default_rng(3)
+
+    def tracks(curved):
+        out = []
+        for k, s0 in enumerate(np.linspace(0.0, 0.15, 6)):      # where each track starts along the belt
+            s = s0 + np.linspace(0.0, 0.05, 8)                    # 5 cm of belt each
+            if curved:
+                a = s / 0.6
+                xy = np.c_[0.6 * np.sin(a), 0.6 * (1 - np.cos(a))]
+            else:
+                xy = np.c_[s, np.full_like(s, 0.01 * (k % 3))]
+            xy = xy + rng.normal(0.0, 0.0003, xy.shape)
+            tr = Track(k, 0.0, [xy[0, 0], xy[0, 1], 0.9])
+            tr.status = "confirmed"
+            for i, (x, y) in enumerate(xy[1:], 1):
+                tr.add(0.1 * i, [x, y, 0.9])
+            out.append(tr)
+        return out
+
+    arc_tracks, straight = tracks(True), tracks(False)
+    auto = AutoPredictor()
+    assert all(t.confirmed for t in arc_tracks)
+    lines, fit = auto._line_rms(arc_tracks, 1.0), auto.arc.fit(arc_tracks, 1.0)
+    assert fit is not None and abs(fit.radius - 0.6) < 0.1, auto.arc.reason
+    assert fit.rms < 0.5 * lines, (fit.rms, lines)
+    # the free line per track the old test used fits the short segments about as well as the arc
+    free = np.sqrt(np.mean(np.concatenate([
+        (lambda q: q @ np.linalg.svd(q, full_matrices=False)[2][1])(t.measured_arrays()[1][:, :2]
+                                                                    - t.measured_arrays()[1][:, :2].mean(axis=0))
+        for t in arc_tracks]) ** 2))
+    assert fit.rms > 0.5 * free, (fit.rms, free)
+    assert auto._line_rms(straight, 1.0) < 0.0005

@@ -378,20 +378,26 @@ class ArcPredictor(Predictor):
         keep_model: s a fitted arc is kept through refits that lack the data to fit (too few
             detections, too little arc: the camera looked away while the arm picked); a refit
             that finds the belt straight replaces it at once.
+        adopt: use each refit's result as the model (as above). AutoPredictor sets it False and
+            adopts a fit itself only when it explains the paths better than straight lines.
 
-    update() returns True when it refitted the model (every refit_period s).
+    update() returns True when it refitted (every refit_period s); `fitted` holds that fit's
+    result (None when it found none, `reason` says why), `model` the arc predictions use.
     """
 
     name = "arc"
 
     def __init__(self, window: float = 6.0, max_points_per_track: int = 30, min_points: int = 12, max_radius: float = 10.0,
                  min_span: float = 0.05, refit_period: float = 0.5, track_window: float = 2.0,
-                 fallback: Optional["ConstantVelocityPredictor"] = None, keep_model: float = 30.0):
+                 fallback: Optional["ConstantVelocityPredictor"] = None, keep_model: float = 30.0,
+                 adopt: bool = True):
         super().__init__()
         self.window, self.max_points_per_track = float(window), int(max_points_per_track)
         self.min_points, self.max_radius = int(min_points), float(max_radius)
         self.min_span, self.refit_period, self.track_window = float(min_span), float(refit_period), float(track_window)
         self.model: Optional[ArcModel] = None
+        self.fitted: Optional[ArcModel] = None
+        self.adopt = bool(adopt)
         self.reason = "no fit yet"
         self._last_fit = -math.inf
         self._cv = fallback if fallback is not None else ConstantVelocityPredictor()
@@ -405,7 +411,9 @@ class ArcPredictor(Predictor):
             stamp = max((t.last_seen for t in tracks), default=-math.inf)
         if stamp - self._last_fit >= self.refit_period:
             self._last_fit = stamp
-            new = self.fit(tracks, stamp)
+            new = self.fitted = self.fit(tracks, stamp)
+            if not self.adopt:
+                return True
             lacking = new is None and self.reason.startswith(("not enough detections", "the detections cover too little"))
             if lacking and self.model is not None and stamp - self.model.stamp <= self.keep_model:
                 # the belt did not change shape while the camera looked away (a pick): the first
@@ -518,7 +526,10 @@ class AutoPredictor(Predictor):
     is set when the choice changes (the controller logs it and clears it).
 
     A curve must also explain the paths better than straight lines do: the arc fit's rms at most
-    line_ratio (0.5) x the rms of a straight line fitted to each track's own points. A straight
+    line_ratio (0.5) x the rms about parallel lines (a common direction, an offset per track: the
+    straight belt's model, see _line_rms). Only such a fit becomes the arc predictor's model; one
+    that does not, or finds no curve, votes for constant velocity and leaves the model as it was
+    until `confirm` votes switch (the arc's predictions do not fall back on one odd refit). A straight
     belt seen through a slightly imperfect calibration bends its tracks by a millimetre or so, and
     concentric circles of large radius fit that bend as well as lines do (on default.yaml a
     radius of 1.86 m with 1.4 mm rms was taken for a curve before this test); a 0.6 m arc over
@@ -543,7 +554,7 @@ class AutoPredictor(Predictor):
         super().__init__()
         self.cv = ConstantVelocityPredictor(**(constant_velocity or {}))
         # the arc's own fallback (before its first fit) is the same predictor
-        self.arc = ArcPredictor(**(arc or {}), fallback=self.cv)
+        self.arc = ArcPredictor(**(arc or {}), fallback=self.cv, adopt=False)
         self.max_radius, self.max_rms, self.confirm = float(max_radius), float(max_rms), int(confirm)
         self.line_ratio, self.line_ratio_keep, self.min_length = float(line_ratio), float(line_ratio_keep), float(min_length)
         self.line_rms = math.nan
@@ -557,7 +568,7 @@ class AutoPredictor(Predictor):
         super().update(tracks, belt, stamp)
         if not self.arc.update(tracks, belt, stamp):  # updates self.cv too; True when it refitted
             return
-        m = self.arc.model
+        m = self.arc.fitted
         if m is None and self.arc.reason.startswith(("not enough detections", "the detections cover too little")):
             return  # too little seen yet to tell a curve from a line: no vote
         t_fit = stamp if stamp is not None else (m.stamp if m is not None else None)
@@ -569,6 +580,8 @@ class AutoPredictor(Predictor):
             self.line_rms = self._line_rms(tracks, t_fit)
             ratio = self.line_ratio_keep if self.choice == "arc" else self.line_ratio
             curved = m.rms <= ratio * self.line_rms
+        if curved:
+            self.arc.model = m  # a fit that explains the paths better than lines replaces the arc's
         vote = "arc" if curved else "constant_velocity"
         self._votes = self._votes + 1 if vote == self._vote else 1
         self._vote = vote
@@ -606,21 +619,30 @@ class AutoPredictor(Predictor):
         return float(d.max() - d.min())
 
     def _line_rms(self, tracks, stamp: float) -> float:
-        """rms (m) of the confirmed tracks' points (the arc fit's window) about a straight line
-        fitted to each track's own points."""
-        res = []
+        """rms (m) of the confirmed tracks' points (the arc fit's window) about parallel straight
+        lines: one direction common to all tracks, an offset per track (the straight belt's model,
+        as the arc's is concentric circles: the least-squares fit is each track's points about
+        their own mean, projected across the principal direction of them all).
+
+        Not a line per track: a track seen over a few centimetres of a 0.6 m arc is straight to
+        within the detections' noise, so free lines fitted as well as the circles and the choice
+        went back to constant velocity (arc_auto_2.0.yaml, 2026-12-18: "an arc of radius 1.38 m
+        fits with rms 0.4 mm, lines with 0.4 mm", and the next approach was aborted). On an arc
+        the tracks' directions differ by the arc they are apart; on a straight belt they do not,
+        and parallel lines fit as well as free ones."""
+        qs = []
         for tr in tracks:
             if not tr.confirmed:
                 continue
             _, p = tr.measured_arrays(since=stamp - self.arc.window)
             if len(p) < 3:
                 continue
-            q = p[:, :2] - p[:, :2].mean(axis=0)
-            _, _, vt = np.linalg.svd(q, full_matrices=False)
-            res.append(q @ vt[1])  # distances across the track's principal direction
-        if not res:
+            qs.append(p[:, :2] - p[:, :2].mean(axis=0))
+        if not qs:
             return math.nan
-        r = np.concatenate(res)
+        q = np.concatenate(qs)
+        _, _, vt = np.linalg.svd(q, full_matrices=False)
+        r = q @ vt[1]  # distances across the common direction
         return float(np.sqrt(np.mean(r * r)))
 
     def predict(self, track, horizon=None, stamp=None) -> Prediction:
