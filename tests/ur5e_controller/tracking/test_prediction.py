@@ -266,3 +266,30 @@ def test_auto_prediction_tells_short_arc_tracks_from_parallel_lines():
         for t in arc_tracks]) ** 2))
     assert fit.rms > 0.5 * free, (fit.rms, free)
     assert auto._line_rms(straight, 1.0) < 0.0005
+
+
+def test_auto_prediction_adopts_only_arcs_that_beat_the_lines(monkeypatch):
+    """Under auto the arc predictor's model is a fit that passed the line test; a refit that did
+    not (or found no curve) votes, but the model stays until `confirm` votes switch."""
+    from ur5e_controller.tracking.prediction import ArcModel, AutoPredictor
+
+    auto = AutoPredictor(confirm=2)
+    state = {"fit": None, "lines": 0.002}
+    monkeypatch.setattr(auto.arc, "update", lambda *a, **k: True)
+    monkeypatch.setattr(auto, "_line_rms", lambda tracks, stamp: state["lines"])
+    monkeypatch.setattr(auto, "_length", lambda tracks, stamp: 0.30)
+
+    def fit(t, radius, rms):
+        auto.arc.fitted = None if radius is None else ArcModel(np.zeros(2), radius, 0.17, rms, 100, 5, 0.5, t)
+        if radius is None:
+            auto.arc.reason = "no curvature (straight belt)"
+        auto.update([], None, t)
+
+    fit(1.0, 0.6, 0.0003)
+    fit(1.5, 0.6, 0.0003)
+    good = auto.arc.model
+    assert auto.choice == "arc" and good is not None and good.stamp == 1.5
+    fit(2.0, 1.38, 0.0019)           # 0.95 of the lines: not adopted, one vote for a line
+    assert auto.arc.model is good and auto.choice == "arc"
+    fit(2.5, None, None)             # no curve found: the model is kept, the second vote switches
+    assert auto.arc.model is good and auto.choice == "constant_velocity", auto.reason

@@ -50,7 +50,7 @@ prediction:
   method: auto                # auto | constant_velocity | trajectory_analog | arc | belt_motion
                               # auto: the arc when the tracks' paths curve, else constant velocity (AutoPredictor)
   auto: {max_radius: 3.0, max_rms: 0.004, confirm: 2,   # a curve: radius <= 3 m, rms <= 4 mm, 2 fits in a row,
-         line_ratio: 0.5, line_ratio_keep: 0.8,        # fitting at most 0.5 x the lines' rms (kept up to 0.8)
+         line_ratio: 0.5, line_ratio_keep: 0.8,        # fitting at most 0.5 x the rms about parallel lines (kept up to 0.8)
          min_length: 0.15}                             # votes once the tracks cover 0.15 m of the belt
   constant_velocity: {window: 2.0, max_points: 60, sigma_floor: 0.0003, use_belt: true}
   trajectory_analog: {max_offset: 0.05, smooth: 5, min_reference_points: 5, library_size: 60}
