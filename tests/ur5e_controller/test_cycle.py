@@ -117,3 +117,17 @@ def test_no_check_with_a_bottle_held_or_the_robot_stopped():
     assert c.decide(sit(auto=True, holding=True, check_due="periodic"), 0.0).step == Step.PLACE_HELD
     c2 = PickCycle()
     assert c2.decide(sit(auto=True, robot_stopped="protective stop", check_due="periodic"), 0.0).step == Step.WAIT
+
+
+@pytest.mark.parametrize("auto", [True, False])
+def test_after_a_restart_mid_pick_it_waits_for_the_servers_goal_then_places_what_it_left(auto):
+    """The controller killed during a pick's approach: the movement server goes on with it. The
+    respawned controller must not send the arm home then (refused as busy, and a refused go
+    home stops the cycle: crash_controller.test, 2026-12-18); it waits, then places the bottle
+    the old goal grasped, in either mode (the pick was the operator's intent)."""
+    c = PickCycle()
+    d = c.decide(sit(holding=False, at_home=False, auto=auto, movement_busy=True), 10.0)
+    assert d.step == Step.WAIT and "finishing a goal sent before" in d.reason and c.state == State.STARTING
+    assert c.state != State.STOPPED
+    d = c.decide(sit(holding=True, at_home=True, auto=auto), 12.0)   # it ended with a bottle held
+    assert d.step == Step.PLACE_HELD, d

@@ -47,6 +47,7 @@ import cv2
 import numpy as np
 import rospy
 import tf2_ros
+from actionlib_msgs.msg import GoalStatus, GoalStatusArray
 from cv_bridge import CvBridge, CvBridgeError
 from geometry_msgs.msg import Point, PointStamped, Vector3
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -142,6 +143,11 @@ class ControllerNode:
         wait = rospy.Duration(60)
         movement = p("movement_action", "movement", str)
         self.move = SimpleActionClient(movement, MovementAction)
+        # the movement server's goals as its status array lists them: one this controller did not
+        # send still running (a restart mid-pick) is waited for (the pick cycle)
+        self._movement_status, self._own_goals = (None, 0.0), deque(maxlen=20)
+        rospy.Subscriber(movement + "/status", GoalStatusArray,
+                         lambda m: setattr(self, "_movement_status", (m, time.time())), queue_size=2)
         if not self.move.wait_for_server(wait):
             raise RuntimeError(f"no movement action server at {movement!r}")
         home_srv = p("go_home_service", "movement/go_home", str)
@@ -584,7 +590,17 @@ class ControllerNode:
         return Situation(holding=self.holding(), at_home=self.at_home(), robot_stopped=stopped if robot_known else None,
                          robot_known=robot_known, timed_blocked=timed, auto=self.mode == "auto" or self._home_request,
                          request=request, gripper_known=g is not None, check_due=self._check_due,
-                         recalibrate_due=self._recalibrate_due)
+                         recalibrate_due=self._recalibrate_due, movement_busy=self.movement_busy())
+
+    def movement_busy(self) -> bool:
+        """Does the movement server run a goal this controller did not send (from its status
+        array, at most 2 s old: a dead server's last one does not count)?"""
+        m, received = self._movement_status
+        if m is None or time.time() - received > 2.0:
+            return False
+        own = set(self._own_goals)
+        return any(st.status in (GoalStatus.PENDING, GoalStatus.ACTIVE, GoalStatus.PREEMPTING, GoalStatus.RECALLING)
+                   and st.goal_id.id not in own for st in m.status_list)
 
     def _worker(self):
         next_param, last = 0.0, None
@@ -985,6 +1001,7 @@ class ControllerNode:
             self._publish_status()
 
         self.move.send_goal(goal, feedback_cb=fb)
+        self._own_goals.append(self.move.gh.comm_state_machine.action_goal.goal_id.id)
         w0, t0 = time.time(), rospy.get_time()
         while not rospy.is_shutdown():
             # done with its result received (get_state() turns terminal before the result arrives)

@@ -24,6 +24,9 @@ Rules (what a commissioning engineer expects of a cell):
   the cycle (the calibration no longer describes the camera: no pick on it); only a passing check
   lets it resume. A recalibration (RECALIBRATE, asked for, or due after a failed check when the
   station recalibrates by itself) is followed by a check.
+- While the movement server runs a goal the cycle did not send (the controller restarted in the
+  middle of a pick: the server goes on with it), the cycle waits for it to end; then a bottle it
+  left in the gripper goes into the bin first, as above.
 """
 from __future__ import annotations
 
@@ -73,6 +76,7 @@ class Situation:
     gripper_known: bool = True
     check_due: Optional[str] = None     # why a calibration check is due (None: none)
     recalibrate_due: bool = False
+    movement_busy: bool = False         # the movement server runs a goal this cycle did not send
 
 
 @dataclass
@@ -119,6 +123,13 @@ class PickCycle:
         if s.robot_stopped:
             self.stop(f"robot: {s.robot_stopped}", now)
             return Decision(Step.WAIT, self.stop_reason)
+        if s.movement_busy:
+            # a goal sent before this controller started (it restarted mid-pick): the movement
+            # server finishes it (a bottle it grasps is then placed, below); a go home or a pick now
+            # would be refused as busy, and a refused go home stops the cycle
+            self._set(State.STARTING, now)
+            return Decision(Step.WAIT, "the movement server is finishing a goal sent before this controller "
+                                       "started (a restart mid-pick): waiting for it to end")
         intent = s.auto or s.request is not None
         first, self.started = not self.started, True
         if not intent and s.holding is True and first:
