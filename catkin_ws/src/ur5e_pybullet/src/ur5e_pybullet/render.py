@@ -130,6 +130,13 @@ class _Worker:
 
     def __init__(self, init: dict, start_timeout: float):
         ours, theirs = socket.socketpair()
+        # blocking, whatever socket.getdefaulttimeout() says: rospy sets a default timeout of 60 s
+        # (masterslave.py, before each requestTopic) from its own threads, and a socket made then
+        # is non-blocking at the OS level; its fd, handed to Connection here and in the child, then
+        # raised BlockingIOError on the first recv and killed the render process and the
+        # simulator at start (clock.test, 2026-12-18)
+        ours.setblocking(True)
+        theirs.setblocking(True)
         self.conn = Connection(ours.detach())
         self.proc = subprocess.Popen([sys.executable, "-m", "ur5e_pybullet.render", str(theirs.fileno())],
                                      pass_fds=[theirs.fileno()], env=os.environ.copy())
