@@ -125,6 +125,8 @@ def test_package_xml_declares_every_import(pkg):
     for tests, have, what in ((False, d["run"], "depend/exec_depend"), (True, d["run"] | d["test"], "test_depend")):
         for path in python_files(ws[pkg], tests):
             for m in sorted(imported_modules(path)):
+                if os.path.exists(os.path.join(os.path.dirname(path), m + ".py")):
+                    continue  # a module beside the script (the rostests' stationtest.py)
                 key = key_of(m, pkg, ws)
                 if key is not None and key not in have:
                     gaps.append(f"{os.path.relpath(path, ws[pkg])} imports {m}: add <{what}>{key}</...>")

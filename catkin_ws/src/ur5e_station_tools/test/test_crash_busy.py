@@ -15,11 +15,10 @@ import os
 import signal
 import time
 import unittest
-import xmlrpc.client
 
-import rosgraph
 import rospy
 import rostest
+import stationtest
 from ur5e_station_msgs.msg import (
     BottleEvent,
     BottleState,
@@ -41,8 +40,7 @@ PHASES = [
 
 
 def node_pid(name):
-    uri = rosgraph.Master("/test_crash_busy").lookupNode(name)
-    return xmlrpc.client.ServerProxy(uri).getPid("/test_crash_busy")[2]
+    return stationtest.node_pid(name, "/test_crash_busy")
 
 
 class TestCrashBusy(unittest.TestCase):
@@ -70,12 +68,7 @@ class TestCrashBusy(unittest.TestCase):
         assert cls.status is not None, "the controller never came up"
 
     def wait_for(self, cond, sim_seconds, what, wall_factor=20.0):
-        """Wait for cond() (sim-time deadline, a wall one beside it)."""
-        t0, w0 = rospy.get_time(), time.time()
-        while not cond():
-            if rospy.get_time() - t0 > sim_seconds or time.time() - w0 > wall_factor * sim_seconds:
-                self.fail(f"{what} not within {sim_seconds} s of sim time")
-            time.sleep(0.01)
+        stationtest.wait_until(self, cond, sim_seconds, what, wall_factor, poll=0.01)
 
     def states(self):
         return {b.id: b.state for b in (self.truth.bottles if self.truth else [])}

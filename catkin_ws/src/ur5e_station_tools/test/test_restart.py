@@ -4,11 +4,10 @@ import os
 import signal
 import time
 import unittest
-import xmlrpc.client
 
-import rosgraph
 import rospy
 import rostest
+import stationtest
 from geometry_msgs.msg import Point, Pose, Quaternion
 from std_msgs.msg import ColorRGBA
 from ur5e_station_msgs.msg import BottleState, BottleStateArray, ControllerStatus, MovementAction, MovementGoal
@@ -20,8 +19,7 @@ from ur5e_motion.ros.action_client import SimpleActionClient
 
 
 def node_pid(name):
-    uri = rosgraph.Master("/test_restart").lookupNode(name)
-    return xmlrpc.client.ServerProxy(uri).getPid("/test_restart")[2]
+    return stationtest.node_pid(name, "/test_restart")
 
 
 class TestRestart(unittest.TestCase):
@@ -47,11 +45,7 @@ class TestRestart(unittest.TestCase):
         return None
 
     def wait_for(self, cond, sim_seconds, what):
-        t0 = rospy.get_time()
-        while not cond():
-            if rospy.get_time() - t0 > sim_seconds:
-                self.fail(f"{what} not within {sim_seconds} s of sim time")
-            time.sleep(0.05)
+        stationtest.wait_until(self, cond, sim_seconds, what, poll=0.05)
 
     def test_killed_controller_places_the_held_bottle_after_its_respawn(self):
         res = self.spawn(SpawnBottleRequest(name="held", model_xml=bottle_urdf(BottleSpec()),
