@@ -125,3 +125,19 @@ def test_without_a_settled_belt_estimate_nothing_is_judged():
 def test_bad_settings_are_refused(kw):
     with pytest.raises(ValueError):
         DriftConfig(**kw)
+
+
+def test_it_says_what_it_watches_and_only_when_that_changes():
+    m = DriftMonitor()
+    assert "measuring the belt's heading" in m.describe()
+    feed(m, 0.0, 5.0)
+    assert "measuring the belt's heading" in m.describe()  # a bump now would become part of the reference
+    feed(m, 5.0, 10.5)
+    assert m.describe().startswith("watching the lips' jumps, the belt's heading;"), m.describe()
+    feed(m, 10.5, 21.0)
+    assert m.describe() == "watching the lips' jumps, the belt's heading and its centre line"
+    feed(m, 21.0, 22.0, straight=False)
+    assert "only" in m.describe() and "curves" in m.describe()
+    feed(m, 22.0, 40.0)
+    feed(m, 40.0, 42.0, shift=(0.0, 0.010))
+    assert m.describe().startswith("alarm: the lips jumped"), m.describe()

@@ -28,6 +28,7 @@ string robot                      # "running", or why it cannot move or pick tim
 float64 speed_scaling             # the UR driver's speed_scaling_factor (1: unknown or full speed)
 bool holding                      # the gripper holds something (the movement server's gripper state)
 string calibration                # the last calibration check's verdict and residuals ("" before the first)
+string drift                      # what the drift monitor between checks watches now, or its alarm
 string setup                      # what the controller chose from the belt it sees, and why: strategy, prediction,
                                   # observation pose, camera rate ("" before the belt is measured)
 string passed                     # after 30 sim-s without an attempt while bottles pass: how many passed, by reason

@@ -41,7 +41,8 @@ class TestCalibrationHealth(unittest.TestCase):
         while not cond():
             if rospy.get_time() - t0 > sim_seconds or time.time() - w0 > 20 * sim_seconds + 60:
                 self.fail(f"{what}: not within {sim_seconds} s of sim time (status {self.status.state}: "
-                          f"{self.status.message[:200]!r}; checks {[(c.trigger, c.verdict) for c in self.checks]})")
+                          f"{self.status.message[:200]!r}; drift monitor {self.status.drift!r}; setup "
+                          f"{self.status.setup[:300]!r}; checks {[(c.trigger, c.verdict) for c in self.checks]})")
             time.sleep(0.05)
 
     def mount_error(self):
@@ -61,6 +62,10 @@ class TestCalibrationHealth(unittest.TestCase):
         self.wait_for(lambda: len(set(self.binned)) >= 2, 200, "two bottles placed after the check")
 
     def test_2_a_bump_is_caught_no_pick_is_sent_on_it_and_the_station_recalibrates(self):
+        # the drift monitor measures the belt's heading over 10 s of settled estimates after each passed
+        # check; a bump inside that time becomes part of its reference (docs/calibration.md)
+        self.wait_for(lambda: self.status.drift.startswith("watching the lips' jumps, the belt's heading"), 200,
+                      "the drift monitor's reference measured")
         self.wait_for(lambda: self.status.state == "idle" and self.status.mode == "auto" and self.truth is not None, 200,
                       "the station idle between picks")
         n_checks = len(self.checks)

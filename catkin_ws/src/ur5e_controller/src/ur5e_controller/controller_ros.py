@@ -417,6 +417,10 @@ class ControllerNode:
                 straight = getattr(pred, "choice", getattr(pred, "name", "")) != "arc"
                 why = self.drift.update(stamp, rec.valid_points(), b.velocity if b is not None else None,
                                         self.perception.ready, straight=straight)
+        drift_text = self.drift_text()
+        if drift_text != getattr(self, "_drift_shown", None):
+            self._drift_shown = drift_text
+            self._publish_status()
         if self.drift_on and why and self._check_due is None:
             rospy.logwarn("controller: drift monitor: %s: checking the calibration", why)
             self._check_due = f"drift: {why}"
@@ -1021,9 +1025,16 @@ class ControllerNode:
                              strategy=self.strategy, robot_ok=stopped is None, robot=stopped or timed or "running",
                              speed_scaling=scaling, holding=bool(self.holding()),
                              calibration=getattr(self, "calibration_text", ""), setup=self.setup_text(),
-                             passed=getattr(self, "passed_text", ""), pick_log=self.log.error or "")
+                             passed=getattr(self, "passed_text", ""), pick_log=self.log.error or "",
+                             drift=self.drift_text())
         s.header.stamp = rospy.Time.now()
         self.pub_status.publish(s)
+
+    def drift_text(self) -> str:
+        """What the drift monitor between checks watches (~status.drift; the panel)."""
+        if not getattr(self, "drift_on", False):
+            return "off (~drift_monitor false)"
+        return self.drift.describe()
 
     def setup_text(self) -> str:
         """What the controller chose from the belt it sees, and why (~status.setup; the panel)."""

@@ -80,6 +80,7 @@ class DriftMonitor:
         self._pending = None         # (stamp, lips, dt, offset) of the frame before an unconfirmed jump
         self._confirmed = self._waited = 0
         self._reset_belt_references()
+        self._straight = True
         self.alarm: Optional[str] = None
         self.last_offset_mm = (math.nan, math.nan)   # (along, across) of the last pair
 
@@ -102,6 +103,7 @@ class DriftMonitor:
         reason when it is raised now (once; then `alarm` holds it until reset)."""
         if self.alarm is not None:
             return None
+        self._straight = bool(straight)
         P = np.asarray(points, float).reshape(-1, 3)
         P = P[np.all(np.isfinite(P), axis=1)]
         v = None if velocity is None else np.asarray(velocity, float).reshape(3)
@@ -202,3 +204,18 @@ class DriftMonitor:
     @property
     def reference_ready(self) -> bool:
         return self._ref_heading is not None
+
+    def describe(self) -> str:
+        """What the monitor watches now, in words (~status.drift; it changes only with the state,
+        not with every frame): a bump while the reference is measured becomes part of it, so a
+        caller that wants the heading and the centre line watched waits for "watching ... heading"."""
+        if self.alarm is not None:
+            return f"alarm: {self.alarm}"
+        if not self._straight:
+            return "watching the lips' jumps only (the belt curves: no heading or centre line)"
+        if self._ref_heading is None:
+            return (f"watching the lips' jumps; measuring the belt's heading over {self.cfg.reference_s:g} s of "
+                    "settled estimates")
+        return ("watching the lips' jumps, the belt's heading" +
+                (" and its centre line" if self._ref_across is not None else
+                 f"; measuring the centre line over {self.cfg.lateral_window:g} s"))

@@ -149,7 +149,8 @@ if QtWidgets is not None:
 
         def _status(self, st):
             """st: dict with mode, state, target_id, progress, message, attempts, successes, and
-            (optional) strategy, robot_ok, robot, speed_scaling, holding, setup, passed, pick_log."""
+            (optional) strategy, robot_ok, robot, speed_scaling, holding, setup, passed, pick_log,
+            calibration, drift."""
             self.state.setText(f"{st['mode']} | {st['state']}" + (f" | bottle {st['target_id']}" if st["target_id"] else "")
                                + f" | picked {st['successes']} of {st['attempts']}"
                                + (f" | strategy {st['strategy']}" if st.get("strategy") else "")
@@ -164,8 +165,11 @@ if QtWidgets is not None:
             if st.get("message"):
                 self.message.setText(st["message"])
             if "setup" in st:
+                cal = st.get("calibration", "")
+                drift = st.get("drift", "")
                 self.setup.setText("\n".join(x for x in (st.get("setup", "").replace("; ", "\n"), st.get("passed", ""),
-                                                         st.get("pick_log", "")) if x))
+                                                         st.get("pick_log", ""), cal and f"calibration: {cal}",
+                                                         drift and f"drift monitor: {drift}") if x))
             self.auto.blockSignals(True)
             self.auto.setChecked(st["mode"] == "auto")
             self.auto.blockSignals(False)
