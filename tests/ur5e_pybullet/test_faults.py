@@ -98,6 +98,9 @@ def sim(station_urdf):
     ("nudge", 1.0, 0.0, {"x": 0.0}, "'dy' is required"),
     ("nudge", 1.0, 0.0, {"x": 0.0, "dy": 0.0}, "too small"),
     ("nudge", 1.0, 0.0, {"id": 2.5, "dy": 0.02}, "integer"),
+    ("topple", 1.0, 0.0, {}, "exactly one of 'id'"),
+    ("topple", 1.0, 0.0, {"x": 0.0, "side": 2}, "'side' must be 1"),
+    ("topple", 1.0, 0.0, {"x": 0.0, "side": True}, "'side' must be 1"),
     ("belt_speed", 1.0, 0.0, {"speed": 5.0}, "out of range"),
     ("belt_speed", 1.0, 0.0, [0.2], "must be a mapping"),
 ])
@@ -276,6 +279,32 @@ def test_a_nudge_pushes_the_nearest_bottle_sideways_by_physics(sim):
     assert near.state == B.ON_BELT, "a gentle push keeps the bottle upright on the belt"
     speed = path.path_speed_of(near.last_pose[0], near.last_twist[0])
     assert speed == pytest.approx(0.10, abs=0.01), "still carried along by the belt"
+
+
+@pytest.mark.parametrize("side", [1, -1])
+def test_a_topple_knocks_the_nearest_bottle_over_onto_the_belt_by_physics(sim, side):
+    path = sim.belt_path
+    bottles = []
+    for s_ in (-0.5, -0.3):
+        p = path.point(s_, 0.0)
+        bottles.append(sim.spawn_bottle(URDF_BOTTLE, p, velocity=path.surface_velocity(p, 0.1)))
+    run(sim, 0.5)
+    near, far = bottles[1], bottles[0]
+    sim.faults.add(make_fault("topple", 1.0, 0.0, {"x": near.last_pose[0][0] + 0.01, "side": side}), sim.t)
+    run(sim, 0.45)
+    sim.update_bottles()
+    assert near.state == B.ON_BELT, "nothing before the fault's start"
+    run(sim, 3.0)
+    sim.update_bottles()
+    assert near.state == B.FALLEN, f"the bottle was not knocked over ({B.STATE_NAMES[near.state]})"
+    assert far.state == B.ON_BELT, "the other bottle is left alone"
+    com = near.last_pose[0]
+    s_, lat = path.locate(com)
+    assert abs(com[2] - path.top_z) < 0.05, f"it lies on the belt (centre {com[2] - path.top_z:.3f} m above it)"
+    assert side * lat > 0.02, f"it fell to the {'left' if side > 0 else 'right'} of travel (lateral {lat:.3f} m)"
+    speed = path.path_speed_of(com, near.last_twist[0])
+    assert speed == pytest.approx(0.10, abs=0.02), "the belt carries it on, lying"
+    assert any("tipped 30 degrees" in m for _, m in sim.faults.log), sim.faults.log
 
 
 def test_a_nudge_of_a_missing_bottle_does_nothing_and_says_so(sim):

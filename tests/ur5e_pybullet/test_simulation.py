@@ -56,6 +56,27 @@ def test_a_bottle_placed_at_rest_is_carried_along(sim):
     assert b.state == B.ON_BELT, "friction from the belt must not tip a bottle over"
 
 
+@pytest.mark.parametrize("speed", [0.0, 0.10])
+def test_a_bottle_laid_on_its_side_stays_lying_and_rides_at_the_belts_speed(sim, speed):
+    import pybullet as pb
+    from scipy.spatial.transform import Rotation
+
+    sim.belt.set_speed(speed, immediate=True)
+    p = np.array(sim.belt_path.point(-0.5, 0.0)) + [0, 0, 0.025]
+    b = sim.spawn_bottle(URDF_BOTTLE, p, quat=tuple(Rotation.from_euler("x", 90, degrees=True).as_quat()),
+                         velocity=sim.belt_path.surface_velocity(p, speed))
+    com = pb.getDynamicsInfo(b.body, -1, physicsClientId=sim.client)[3]
+    assert com[2] == pytest.approx(BottleSpec().com_height, abs=1e-4), "the centre of mass is not the URDF's"
+    run(sim, 1.0)
+    s0 = sim.belt_path.locate(b.last_pose[0])[0]
+    run(sim, 2.0)
+    up = np.array(pb.getMatrixFromQuaternion(b.last_pose[1])).reshape(3, 3)[:, 2]
+    assert abs(up[2]) < 0.1, f"it stood up again (its axis {np.degrees(np.arccos(up[2])):.0f} degrees from vertical)"
+    assert b.state == B.FALLEN
+    v = (sim.belt_path.locate(b.last_pose[0])[0] - s0) / 2.0
+    assert v == pytest.approx(speed, abs=0.01), f"lying, it rides at {v:.3f} m/s on a {speed} m/s belt"
+
+
 @pytest.mark.parametrize("fixture, length, radius", [("station_urdf_arc", 1.6, 0.6),
                                                       ("station_urdf_left_arc", 2.0, -0.6)], ids=["right", "left"])
 def test_an_arc_belt_carries_bottles_along_its_arc(request, fixture, length, radius):
@@ -323,7 +344,9 @@ def test_a_removed_bottles_body_is_reused_and_behaves_like_a_new_one(sim):
     again = np.array(second.last_pose[0]) - sim.belt_path.point(*sim.belt_path.locate(second.last_pose[0]))
     assert np.abs(again - fresh).max() < 1e-3, "a reused body must come to rest as a new one does"
     assert second.state == B.ON_BELT
-    v = sim.belt_path.path_speed_of(second.last_pose[0], second.last_twist[0])
+    s0 = sim.belt_path.locate(second.last_pose[0])[0]
+    run(sim, 0.5)  # its speed over half a second: a bottle dropped 5 cm still rocks a little
+    v = (sim.belt_path.locate(second.last_pose[0])[0] - s0) / 0.5
     assert v == pytest.approx(0.10, rel=0.02)
 
 

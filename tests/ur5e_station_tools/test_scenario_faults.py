@@ -51,6 +51,8 @@ def test_faults_are_sorted_with_defaults_filled_in():
     ({"nudge": [{"t": 1, "dy": 0.02}]}, "'faults.nudge[0]' needs 'x'"),
     ({"nudge": [{"t": 1, "x": 0, "dy": 0.5}]}, "out of range"),
     ({"nudge": [{"t": 1, "x": 0, "dy": 0.0}]}, "too small"),
+    ({"topple": [{"t": 1}]}, "'faults.topple[0]' needs 'x'"),
+    ({"topple": [{"t": 1, "x": 0, "side": 0.5}]}, "must be 1 (to the left of travel) or -1"),
     ({"kill_detector": [[1]]}, "'faults.kill_detector' must be a list of times"),
     ({"kill_detector": [-3]}, ">= 0"),
 ])
@@ -58,6 +60,14 @@ def test_bad_faults_say_what_is_wrong(faults, fragment):
     with pytest.raises(ScenarioError) as e:
         validate({"faults": faults})
     assert fragment in str(e.value)
+
+
+def test_a_topple_goes_to_the_simulator_as_it_accepts_it():
+    s = validate({"faults": {"topple": [{"t": 30, "x": -0.2}, {"t": 10, "x": -0.1, "side": -1}]}})
+    reqs = [r for r in fault_requests(s) if r[0] == "topple"]
+    assert reqs == [("topple", 10.0, 0.0, {"x": -0.1, "side": -1}), ("topple", 30.0, 0.0, {"x": -0.2, "side": 1})]
+    for kind, t, duration, params in reqs:
+        assert make_fault(kind, t, duration, params).params["side"] == params["side"]
 
 
 def test_the_faults_scenario_has_every_fault_and_the_simulator_accepts_them():

@@ -9,6 +9,15 @@ surface-velocity contact model of physics engines' conveyor belts (ODE's fdir/mo
 Gazebo's conveyor plugins use). A body is carried only while it touches the belt and is pushed
 as hard as friction allows, so it can be stopped by a finger, tipped over or knocked off.
 A curved belt's surface turns as a rigid body about the arc's centre (speed v at the centre line).
+
+Rolling resistance is this drive's too: a torque against the body's angular velocity about the
+horizontal axes (the belt's surface does not turn about them, straight or curved), at most
+`rolling_friction` (m) times the normal force, as a rubber belt resists a cylinder rolling on it.
+Without it a bottle lying across the belt, whose contact point alone the friction holds at the
+belt's speed, rolled on at whatever speed its fall left it with (from -0.035 to 0.23 m/s on a
+0.10 m/s belt); with it, it is carried at the belt's speed. An upright bottle does not turn about
+those axes and feels nothing of it (the engine's own rolling friction, also about the vertical
+axis, slowed the bottles on an arc belt by 2 %).
 """
 from __future__ import annotations
 
@@ -23,12 +32,15 @@ class BeltDrive:
     Args:
         pb: the pybullet module; client: physics client id.
         path: the belt path; belt_body / belt_link: the body and link index of the belt surface.
-        friction: Coulomb coefficient between belt and bodies.
+        friction: Coulomb coefficient between belt and bodies; rolling_friction: m (see above).
         acceleration: how fast the belt speed ramps to a new setpoint (m/s^2).
     """
 
+    ROLL_SLOW = 0.05   # rad/s: below it the rolling resistance fades linearly (no chatter at rest)
+
     def __init__(self, pb, client, path: BeltPath, belt_body: int, belt_link: int,
-                 friction: float = 0.8, acceleration: float = 0.5, gain: float = 0.5):
+                 friction: float = 0.8, acceleration: float = 0.5, gain: float = 0.5,
+                 rolling_friction: float = 0.002):
         self.pb, self.client = pb, client
         self.path = path
         self.body, self.link = belt_body, belt_link
@@ -37,6 +49,7 @@ class BeltDrive:
         self.gain = float(gain)
         self.speed = 0.0
         self.setpoint = 0.0
+        self.rolling = float(rolling_friction)
         # the engine's own friction on the belt is off; this drive provides it
         pb.changeDynamics(belt_body, belt_link, lateralFriction=0.0, spinningFriction=0.0,
                           rollingFriction=0.0, physicsClientId=client)
@@ -94,3 +107,9 @@ class BeltDrive:
                     fx, fy = fx * fmax / fn, fy * fmax / fn
                 pb.applyExternalForce(body, -1, (fx, fy, 0.0), (px, py, pz), pb.WORLD_FRAME,
                                       physicsClientId=cid)
+            if self.rolling > 0.0:  # rolling resistance about the horizontal axes, Coulomb-like
+                wh = math.hypot(wx, wy)
+                if wh > 1e-6:
+                    tau = self.rolling * sum(c[9] for c in contacts) * min(1.0, wh / self.ROLL_SLOW)
+                    pb.applyExternalTorque(body, -1, (-tau * wx / wh, -tau * wy / wh, 0.0), pb.WORLD_FRAME,
+                                           physicsClientId=cid)

@@ -193,8 +193,10 @@ class BottleRegistry:
             for li, m in masses.items():  # parked static: dynamic again
                 pb.changeDynamics(body_id, li, mass=m, physicsClientId=cid)
         else:
-            body_id = LoadedBody(cid, urdf, fixed_base=False, find_package=self.find_package,
-                                 flags=pb.URDF_MERGE_FIXED_LINKS).id
+            # not URDF_MERGE_FIXED_LINKS: PyBullet's merge puts the merged centre of mass where the
+            # root link's frame is, not its <inertial> origin (the bottle's at its bottom: it stood
+            # itself up from lying on its side, like a weeble); the lip_top frame stays a link
+            body_id = LoadedBody(cid, urdf, fixed_base=False, find_package=self.find_package).id
             masses = {}
             for li in [-1] + list(range(pb.getNumJoints(body_id, physicsClientId=cid))):
                 masses[li] = float(pb.getDynamicsInfo(body_id, li, physicsClientId=cid)[0])

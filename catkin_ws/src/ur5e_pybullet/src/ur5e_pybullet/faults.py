@@ -18,6 +18,11 @@ tells the controller side that it happens (it has to notice from its own inputs)
                      by setting its pose. The force is at most 3 x the bottle's weight (a push
                      asked faster falls short), and a push past the belt's edge drops the bottle
                      off the belt: physics decides
+    topple           a bottle on the belt (`id`, or the one nearest world `x` at `start`) is knocked
+                     over: a force across the belt (`side` +1: to the left of the direction of
+                     travel, -1: to the right) near its top, of TOPPLE_G x its weight, until it
+                     has tipped TOPPLE_TILT_DEG (or for `duration` s, 0: 0.3 s); gravity and the
+                     belt do the rest (it lies on the belt, or falls off it: physics decides)
     belt_speed       the belt ramps to `speed` (m/s) at `start` and, with a duration, back to the
                      speed it had before at the end (what sim/set_belt_speed does, on a schedule)
     camera_bump      the camera is knocked on its mount at `start`: the true optical frame turns by
@@ -36,7 +41,7 @@ Kinds of the `driver:=real` profile only (ur5e_pybullet.ur_driver; refused under
                      duration, back to where it was before at the end (sim/set_speed_slider, on a
                      schedule)
 
-`duration` 0 means to the end of the run (nudge: 0.5 s). Where faults of one kind overlap, the
+`duration` 0 means to the end of the run (nudge: 0.5 s, topple: 0.3 s). Where faults of one kind overlap, the
 one that started last decides (dropouts add up; nudges and belt changes are separate events).
 The detector kill (kind `kill_detector` in scenarios) is not the simulator's: the scenario
 runner kills the node (ur5e_pybullet.node_faults).
@@ -59,10 +64,11 @@ from .camera import Lighting
 from .errors import SimError
 
 KINDS = ("camera_dropout", "camera_latency", "gripper_slow", "lighting", "nudge", "belt_speed",
-         "protective_stop", "program_stop", "speed_slider", "camera_bump")
+         "protective_stop", "program_stop", "speed_slider", "camera_bump", "topple")
 DRIVER_KINDS = ("protective_stop", "program_stop", "speed_slider")   # driver:=real only
 RUNNER_KINDS = ("kill_detector",)   # applied by scripts/station_run.py, not by the simulator
 NUDGE_DURATION = 0.5                # s, a nudge's push when its duration is 0
+TOPPLE_DURATION = 0.3               # s, a topple's push at most, when its duration is 0
 MAX_START = 1e7                     # s of sim time
 MAX_DURATION = 1e7
 
@@ -85,6 +91,8 @@ class Fault:
         """Sim time (s) the fault is over (inf: never); a nudge's push ends here."""
         if self.kind == "nudge":
             return self.start + (self.duration if self.duration > 0 else NUDGE_DURATION)
+        if self.kind == "topple":
+            return self.start + (self.duration if self.duration > 0 else TOPPLE_DURATION)
         return self.start + self.duration if self.duration > 0 else math.inf
 
     def active(self, t: float) -> bool:
@@ -126,6 +134,7 @@ _KEYS = {
     "gripper_slow": ("factor",),
     "lighting": ("ambient", "diffuse", "specular", "direction", "color"),
     "nudge": ("id", "x", "dy"),
+    "topple": ("id", "x", "side"),
     "belt_speed": ("speed",),
     "protective_stop": (),
     "program_stop": (),
@@ -181,6 +190,19 @@ def _params(kind: str, params: dict) -> dict:
         out = {"dy": _number(kind, params, "dy", -0.3, 0.3)}
         if abs(out["dy"]) < 1e-3:
             raise FaultError(f"nudge: 'dy' = {out['dy']} m is too small to be a push (at least 1 mm)")
+        if "id" in params:
+            out["id"] = _number(kind, params, "id", 1, 2 ** 31 - 1, integer=True)
+        else:
+            out["x"] = _number(kind, params, "x", -100.0, 100.0)
+        return out
+    if kind == "topple":
+        if ("id" in params) == ("x" in params):
+            raise FaultError("topple: give exactly one of 'id' (a bottle id) or 'x' (world x, m: the bottle "
+                             "on the belt nearest it is knocked over)")
+        side = params.get("side", 1)
+        if isinstance(side, bool) or side not in (1, -1):
+            raise FaultError(f"topple: 'side' must be 1 (to the left of travel) or -1 (to the right), got {side!r}")
+        out = {"side": int(side)}
         if "id" in params:
             out["id"] = _number(kind, params, "id", 1, 2 ** 31 - 1, integer=True)
         else:
@@ -314,6 +336,9 @@ class FaultInjector:
         seed: seed of the latency jitter.
     """
 
+    TOPPLE_G = 0.7         # a topple's force, times the bottle's weight
+    TOPPLE_AT = 0.8        # of the bottle's height above the belt, where it acts
+    TOPPLE_TILT_DEG = 30.0  # tipped this far, the push stops (gravity does the rest)
     PUSH_KP = 400.0        # 1/s^2: lateral position gain of the push
     PUSH_KV = 40.0         # 1/s: lateral velocity gain
     PUSH_MAX_G = 3.0       # the push force is at most this many times the bottle's weight
@@ -353,7 +378,7 @@ class FaultInjector:
         if fault.start < now:
             fault = replace(fault, start=float(now))
         self.faults.append(fault)
-        if fault.kind == "nudge":
+        if fault.kind in ("nudge", "topple"):
             self._pushes.append(_Push(fault))
         elif fault.kind == "belt_speed":
             self._belt_events.append((fault.start, 0, fault))
@@ -466,22 +491,26 @@ class FaultInjector:
 
     def _resolve(self, p: _Push, t: float) -> bool:
         sim = self.sim
-        params = p.fault.params
+        params, kind = p.fault.params, p.fault.kind
         if "id" in params:
             b = sim.bottles.bottles.get(params["id"])
             if b is None or b.removed:
-                self.log.append((t, f"fault nudge: no live bottle with id {params['id']}; nothing pushed"))
+                self.log.append((t, f"fault {kind}: no live bottle with id {params['id']}; nothing pushed"))
                 return False
         else:
             on_belt = [b for b in sim.bottles.live() if b.state == ON_BELT]
             if not on_belt:
-                self.log.append((t, "fault nudge: no bottle on the belt; nothing pushed"))
+                self.log.append((t, f"fault {kind}: no bottle on the belt; nothing pushed"))
                 return False
             b = min(on_belt, key=lambda b: abs(self._com(b)[0] - params["x"]))
         p.bottle = b
         p.lat0 = sim.belt_path.locate(self._com(b))[1]
-        self.log.append((t, f"fault nudge: pushing {b.name} (id {b.id}) {params['dy']:+.3f} m sideways over "
-                            f"{p.fault.end - p.fault.start:.2f} s"))
+        if kind == "topple":
+            self.log.append((t, f"fault topple: knocking {b.name} (id {b.id}) over to the "
+                                f"{'left' if params['side'] > 0 else 'right'} of the belt's travel"))
+        else:
+            self.log.append((t, f"fault nudge: pushing {b.name} (id {b.id}) {params['dy']:+.3f} m sideways over "
+                                f"{p.fault.end - p.fault.start:.2f} s"))
         return True
 
     def _com(self, b):
@@ -500,6 +529,9 @@ class FaultInjector:
         if t + 1e-9 >= p.fault.end or b.removed or sim.gripper.attached == b.body:
             p.done = True
             return
+        if p.fault.kind == "topple":
+            self._topple(p, t)
+            return
         com = pb.getBasePositionAndOrientation(b.body, physicsClientId=cid)[0]
         vel = pb.getBaseVelocity(b.body, physicsClientId=cid)[0]
         s, lat = sim.belt_path.locate(com)
@@ -515,3 +547,25 @@ class FaultInjector:
         f = b.mass * max(-self.PUSH_MAX_G * g, min(self.PUSH_MAX_G * g, acc))
         pb.applyExternalForce(b.body, -1, (f * n[0], f * n[1], 0.0), (com[0], com[1], sim.belt_path.top_z + self.FOOT),
                               pb.WORLD_FRAME, physicsClientId=cid)
+
+    def _topple(self, p: _Push, t: float) -> None:
+        """One step of a topple: a force across the belt near the bottle's top until it has tipped
+        TOPPLE_TILT_DEG; then gravity and the belt decide where it lies."""
+        sim, b = self.sim, p.bottle
+        pb, cid = sim.bottles.pb, sim.client
+        com, q = pb.getBasePositionAndOrientation(b.body, physicsClientId=cid)
+        up = np.array(pb.getMatrixFromQuaternion(q)).reshape(3, 3)[:, 2]
+        if math.degrees(math.acos(max(-1.0, min(1.0, float(up[2]))))) >= self.TOPPLE_TILT_DEG:
+            p.done = True
+            self.log.append((t, f"fault topple: {b.name} (id {b.id}) tipped {self.TOPPLE_TILT_DEG:g} degrees; "
+                                "it falls by itself"))
+            return
+        lip = pb.multiplyTransforms(com, q, b.lip_offset, (0, 0, 0, 1))[0]
+        s, _ = sim.belt_path.locate(com)
+        tan = sim.belt_path.tangent(s)
+        side = p.fault.params["side"]
+        n = (-side * tan[1], side * tan[0])       # horizontal, across the belt
+        f = self.TOPPLE_G * b.mass * 9.81
+        z = sim.belt_path.top_z + self.TOPPLE_AT * (lip[2] - sim.belt_path.top_z)
+        pb.applyExternalForce(b.body, -1, (f * n[0], f * n[1], 0.0), (com[0], com[1], z), pb.WORLD_FRAME,
+                              physicsClientId=cid)

@@ -104,7 +104,7 @@ def _worker(conn, init):
                 if pool.get(urdf):
                     b = pool[urdf].pop()
                 else:
-                    b = LoadedBody(cid, urdf, fixed_base=False, flags=pb.URDF_MERGE_FIXED_LINKS).id  # as the physics
+                    b = LoadedBody(cid, urdf, fixed_base=False).id  # as the physics (no merge: bottles.py)
                     models[b] = urdf
                 if color is not None:
                     for vs in pb.getVisualShapeData(b, physicsClientId=cid):

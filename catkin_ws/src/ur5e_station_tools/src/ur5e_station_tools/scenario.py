@@ -27,6 +27,8 @@
       gripper_slow: []       # [{t, duration, factor}]: the full stroke takes factor x closing_time
       lighting: []           # [{t, duration, ambient, diffuse, specular, direction, color}] (any of them)
       nudge: []              # [{t, x, dy, duration: 0.5}]: the bottle nearest world x pushed dy sideways
+      topple: []             # [{t, x, side: 1}]: the bottle nearest world x knocked over (side 1: to the
+                             # left of travel, -1: to the right)
       kill_detector: []      # [t, ...]: the lip detector crashes (SIGKILL) and respawns
       protective_stop: []    # [{t}] (driver real): the robot protective-stops
       program_stop: []       # [{t}] (driver real): the robot program (External Control) stops
@@ -65,7 +67,8 @@ DEFAULTS: Dict[str, Any] = {
     "pick": {"mode": "auto", "strategy": "auto", "prediction": "auto", "horizon": 0.0, "home_joints": "auto",
              "follow_correction": False, "resume_after_stop": None},
     "faults": {"camera_dropout": [], "camera_latency": [], "gripper_slow": [], "lighting": [], "nudge": [],
-               "kill_detector": [], "protective_stop": [], "program_stop": [], "speed_slider": [], "camera_bump": []},
+               "kill_detector": [], "protective_stop": [], "program_stop": [], "speed_slider": [], "camera_bump": [],
+               "topple": []},
     "calibration": {"check_at_start": False, "check_every_s": 0.0, "check_every_picks": 0, "recalibrate": False,
                     "drift_monitor": True},
 }
@@ -81,6 +84,7 @@ FAULT_PARAMS: Dict[str, Dict[str, tuple]] = {
     "program_stop": {},
     "speed_slider": {"fraction": (0.0, 1.0, None)},
     "camera_bump": {},
+    "topple": {"x": (-100.0, 100.0, None), "side": (-1.0, 1.0, 1.0)},
 }
 DRIVERS = ("real", "legacy")
 ROBOT_FAULTS = ("protective_stop", "program_stop", "speed_slider")   # the real-driver profile's only
@@ -259,6 +263,10 @@ def _fault_entry(kind: str, e: Any, where: str) -> dict:
             raise ScenarioError(f"'{where}' needs rpy_deg and/or xyz_mm (how the camera moved)")
         if c["duration"]:
             raise ScenarioError(f"'{where}.duration' must be 0: a knocked camera stays where it went")
+    if kind == "topple":
+        if c["side"] not in (1.0, -1.0):
+            raise ScenarioError(f"'{where}.side' must be 1 (to the left of travel) or -1 (to the right), got {c['side']}")
+        c["side"] = int(c["side"])
     if kind == "nudge" and abs(c["dy"]) < 1e-3:
         raise ScenarioError(f"'{where}.dy' = {c['dy']} m is too small to be a push (at least 0.001)")
     return c
