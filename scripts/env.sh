@@ -3,7 +3,8 @@
 #   source scripts/env.sh --install DIR    the venv and an install space (scripts/setup --install DIR)
 #                                          only: not the source or devel trees
 # Puts the venv first on PATH and sources the catkin workspace. The station binds to the loopback
-# unless ROS_IP / ROS_HOSTNAME are set before (docs/real_cell.md: several machines).
+# unless ROS_IP / ROS_HOSTNAME are set before (docs/real_cell.md: several machines; there
+# STATION_BIND_ADDR makes every node listen on that address only).
 _st_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 _st_setup="$_st_root/catkin_ws/devel/setup.bash"
 if [ "${1:-}" = "--install" ]; then
@@ -22,8 +23,10 @@ else
   export ROS_IP ROS_HOSTNAME
   # on the loopback only, C++ nodes too: roscpp's XML-RPC server binds 0.0.0.0 whatever ROS_IP
   # says; the shim (scripts/loopback_bind.c) makes such binds 127.0.0.1
-  case "$ROS_IP" in
-    127.*|localhost)
+  # STATION_BIND_ADDR (several machines: this computer's address on the link to the others) binds
+  # that address instead of the loopback, and not every interface
+  case "${STATION_BIND_ADDR:+bind}$ROS_IP" in
+    bind*|127.*|localhost)
       if [ -f "$_st_root/.venv/lib/loopback_bind.so" ]; then
         case ":${LD_PRELOAD:-}:" in
           *":$_st_root/.venv/lib/loopback_bind.so:"*) ;;

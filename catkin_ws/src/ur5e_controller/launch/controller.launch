@@ -45,6 +45,7 @@
   <arg name="detection_backend" default="onnx" doc="onnx or ultralytics (see detection.launch)"/>
   <arg name="detection_refiner" default="default" doc="the detector's second stage: default, none, or a weights file"/>
   <arg name="detection_machine" default="" doc="machine (declared with &lt;machine&gt;) to run the detector on; empty: this one"/>
+  <arg name="detection_launch_prefix" default="" doc="a command the detector runs under (see detection.launch); empty: none"/>
 
   <include file="$(find ur5e_controller)/launch/movement.launch">
     <arg name="driver" value="$(arg driver)"/>
@@ -65,6 +66,7 @@
     <arg name="backend" value="$(arg detection_backend)"/>
     <arg name="refiner" value="$(arg detection_refiner)"/>
     <arg name="machine" value="$(arg detection_machine)"/>
+    <arg name="launch_prefix" value="$(arg detection_launch_prefix)"/>
     <arg name="image_topic" value="$(arg image_topic)"/>
     <arg name="weights" value="$(arg detection_weights)"/>
   </include>

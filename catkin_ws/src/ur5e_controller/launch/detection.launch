@@ -11,8 +11,9 @@
   <arg name="image_topic" default="ur5e/camera/image_raw" doc="camera image topic"/>
   <arg name="stream" default="true" doc="detect every frame of image_topic and publish object_detect/detections"/>
   <arg name="machine" default="" doc="name of a machine (declared with &lt;machine&gt;) to run the detector on; empty: this one"/>
+  <arg name="launch_prefix" default="" doc="a command the detector runs under (roslaunch's launch-prefix: gdb, nice, or ip netns exec as the two-host test does); empty: none"/>
   <node name="object_detect" pkg="ur5e_controller" type="object_detect_node" output="screen" respawn="true"
-        machine="$(arg machine)">
+        machine="$(arg machine)" launch-prefix="$(arg launch_prefix)">
     <param name="backend" value="$(arg backend)"/>
     <param name="weights" value="$(arg weights)"/>
     <param name="refiner" value="$(arg refiner)"/>

@@ -69,6 +69,7 @@
   <arg name="recalibrate_on_failure" default="false" doc="with picking: a failed check recalibrates by itself, checks again and resumes auto mode (the simulated station; on a cell the operator decides)"/>
   <arg name="drift_monitor" default="true" doc="with picking: watch for a moved camera between checks (lips jumping, the belt's heading and centre line) and check when it seems so"/>
   <arg name="detection_machine" default="" doc="with picking: a machine declared with &lt;machine&gt; to run the detector on; empty: this one"/>
+  <arg name="detection_launch_prefix" default="" doc="with picking: a command the detector runs under (see detection.launch); empty: none"/>
 
   <param name="/use_sim_time" value="true"/>
 
@@ -155,6 +156,7 @@
     <arg name="detection_backend" value="$(arg detection_backend)"/>
     <arg name="detection_refiner" value="$(arg detection_refiner)"/>
     <arg name="detection_machine" value="$(arg detection_machine)"/>
+    <arg name="detection_launch_prefix" value="$(arg detection_launch_prefix)"/>
   </include>
 
   <node if="$(arg gui)" name="rviz" pkg="rviz" type="rviz" args="-d $(arg rviz_config)"/>
