@@ -481,3 +481,45 @@ def test_the_observation_pose_is_the_default_at_the_operating_point_and_turns_up
     assert not vp.ok and vp.rate_needed > 15.0 and "the camera needs" in vp.reason, vp.reason
     with pytest.raises(ValueError):
         plan_view(follow, kin0, q, T_tool0_cam, camera(), LIP_Z, p0, (0.0, 0, 0), 15.0, limits=limits)
+
+
+def test_a_fallen_bottle_is_told_by_its_motion_and_never_picked(planner):
+    """Issue 25, item 6: a bottle lying on the belt shows its lip 0.13 m below the lip plane. Its
+    detections, reconstructed on the plane, move at H / (H + 0.13) of the belt's speed (H = 0.30
+    m, the camera above the plane): 0.70. The standing bottles' tracks pass the check."""
+    from ur5e_controller.adapt import PassLedger
+
+    scene = Scene(speed=SPEED, spacing=0.08, lateral=0.01, y0=-0.5, z=LIP_Z, s_start=-1.0, s_end=1.0, seed=2)
+    cam = camera()
+    T = look_down_pose(0.15, -0.5, LIP_Z + 0.30)
+    per = Perception(cam, tcfg.load(), "base")
+    rng = np.random.default_rng(7)
+
+    def lying(t):  # its lip, between two standing bottles' lanes, 0.13 m down
+        return np.array([[-0.05 + SPEED * t, -0.46, LIP_Z - 0.13]])
+
+    for t, px, _lab, _n in pixel_frames(scene, cam, T, FPS, 3.0, noise_px=0.3, seed=4):
+        uv, _ = cam.project(lying(t), T)
+        if cam.in_view(lying(t), T)[0]:
+            px = np.concatenate([px, uv + rng.normal(0, 0.3, (1, 2))])
+        per.update(t, px, T)
+    now = 3.0 - 1.0 / FPS
+    seen_at = cam.reconstruct(cam.project(lying(now), T)[0], T, per.lip_z).valid_points()[0]
+    fallen = min(per.confirmed(), key=lambda tr: np.linalg.norm(tr.position[:2] - seen_at[:2]))
+    assert np.linalg.norm(fallen.position[:2] - seen_at[:2]) < 0.005, "the lying bottle is tracked"
+    why = per.off_plane(fallen)
+    assert why is not None and "below the lip plane" in why, why
+    assert "0.7" in why, why  # 0.30 / 0.43 of the belt's speed
+    standing = [tr for tr in per.confirmed() if tr is not fallen and tr.hits >= 10]
+    assert len(standing) >= 3
+    assert [per.off_plane(tr) for tr in standing] == [None] * len(standing)
+    picker = PickPlanner(planner, CLOSING)
+    q = MCFG.home_joints
+    with pytest.raises(NoGoal) as e:
+        picker.goal(per, fallen, now, q)
+    assert "not on the lip plane" in str(e.value)
+    led = PassLedger()
+    for k in range(40):
+        t = choose_auto(per, picker, now, q, np.random.default_rng(k), set(), ledger=led)
+        assert t is None or t is not fallen
+    assert led.passed(fallen.id, 0.0, now).key == "off_plane"

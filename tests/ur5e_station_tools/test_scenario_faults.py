@@ -74,7 +74,7 @@ def test_the_faults_scenario_has_every_fault_and_the_simulator_accepts_them():
     s = load(FAULTS_YAML)
     assert s["belt"]["speed"] == 0.10 and s["belt"]["speed_changes"], "a belt change belongs to the soak too"
     kinds = {k for k, _, _, _ in fault_requests(s)}
-    assert kinds == {"camera_dropout", "camera_latency", "gripper_slow", "lighting", "nudge"}
+    assert kinds == {"camera_dropout", "camera_latency", "gripper_slow", "lighting", "nudge", "topple"}
     assert detector_kills(s)
     for kind, t, duration, params in fault_requests(s):
         make_fault(kind, t, duration, params)   # what sim/inject_fault checks

@@ -154,6 +154,39 @@ def test_idf1_counts_identity_switches():
     assert bad["idf1"] < 0.8 and bad["id_switches"] >= 1
 
 
+def test_a_toppled_bottle_is_counted_and_a_pick_on_it_is_found():
+    """Bottle 4 is knocked over at 20 s: it lies on the belt, its lip 0.13 m lower and 0.1 m to the
+    side. Track 44 follows its lip reconstructed on the lip plane (where the camera's ray through
+    it meets the plane); a pick sent on track 44 is an attempt on a toppled bottle, one on track
+    42 (bottle 2, standing) is not; a grasp of it after it fell is counted too."""
+    rec = recording()
+    K = [554.0, 0, 319.5, 0, 554.0, 239.5, 0, 0, 1]
+    cam = CameraModel.from_camera_info(640, 480, K, [0, 0, 0, 0, 0])
+    T = look_down_pose(0.95, Y, Z + 0.45)
+    for smp in rec.truth:
+        if smp.stamp >= 20.0:
+            j = list(smp.ids).index(4)
+            smp.states[j] = sr.FALLEN
+            smp.lips[j] = smp.lips[j] + [0.0, 0.1, -0.13]
+    rec.events.append(sr.BottleEvent(20.0, 4, "state", sr.FALLEN))
+    for k in range(30):
+        t = 24.0 + k / 15.0
+        s = sr.truth_at(rec.truth, t)
+        P = s.lips[[list(s.ids).index(2), list(s.ids).index(4)]]
+        on_plane = cam.reconstruct(cam.project(P, T)[0], T, Z).valid_points()
+        rec.frames.append(sr.Frame(t, T, [42, 44], on_plane, 0.02))
+    rec.picks += [sr.Pick(4, 44, sent=26.0, result=30.0, success_reported=False, cause="grasp", reason="nothing"),
+                  sr.Pick(5, 42, sent=26.5, result=31.0, success_reported=False, cause="grasp", reason="nothing")]
+    top = sr.build(rec, cam)["report"]["toppled"]
+    assert top["bottles"] == 1 and top["ids"] == [4]
+    assert top["attempt_numbers"] == [4], top
+    assert top["grasped"] == 0
+    rec.events.append(sr.BottleEvent(29.0, 4, "state", sr.GRASPED))
+    assert sr.build(rec, cam)["report"]["toppled"]["grasped"] == 1
+    # without a camera model the attempts cannot be told: none counted, the bottles still are
+    assert sr.build(rec)["report"]["toppled"]["attempts"] == 0
+
+
 def test_markdown_names_the_figures():
     rep = sr.build(recording())["report"]
     scen = {"belt": {"speed": 0.1, "shape": "straight"}, "bottles": {"spacing": 0.05}, "gripper": {"closing_time": 0.85},

@@ -7,3 +7,4 @@ float64 last_seen                 # sim time (s) of its last detection
 float64 u                         # pixel of its last detection in the latest frame (NaN if not seen in it)
 float64 v
 uint32 hits                       # detections so far
+bool off_plane                    # its motion puts its lip off the lip plane (a fallen bottle?): not picked

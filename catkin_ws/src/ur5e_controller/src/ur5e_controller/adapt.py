@@ -38,6 +38,7 @@ REASONS = {
     "no_frame": "no fresh camera frame",
     "few_hits": "too few detections",
     "few_fresh": "too few fresh detections",
+    "off_plane": "not on the lip plane (a fallen bottle?)",
     "reach": "not reachable in time from this pose at this speed",
     "no_goal": "no pick goal could be made",
     "not_chosen": "not chosen among the reachable ones",

@@ -144,6 +144,7 @@ class Perception:
         self.last_stamp = -math.inf   # the newest frame's stamp (s)
         self.back_stamp = -math.inf   # the first frame's after the last gap (the arm back from a pick)
         self.skipped_off_pose = 0
+        self.cam_height = math.nan      # m, the camera's centre above the lip plane in the last frame
         self.gone: List[Track] = []     # confirmed tracks the last update dropped (they passed)
         self._confirmed = {}
 
@@ -156,6 +157,7 @@ class Perception:
             # back after a gap (a pick, a dropout): where the confirmed tracks were last seen
             self._tracks_agree = False
             before = {t.id: (np.array(t.last_measurement.position, float), t.last_seen) for t in self.confirmed()}
+        self.cam_height = float(T_base_cam[2, 3]) - self.lip_z
         rec = self.camera.reconstruct(np.asarray(pixels, float).reshape(-1, 2), T_base_cam, self.lip_z)
         self.tracks = self.tracker.update(stamp, rec.valid_points(), self.camera.view_checker(T_base_cam))
         if before:
@@ -247,6 +249,34 @@ class Perception:
     def predict(self, track: Track, stamp: float):
         return self.predictor.predict(track, stamp=stamp)
 
+    def off_plane(self, track: Track, max_dz: float = 0.04, min_speed: float = 0.03, points: int = 15,
+                  min_points: int = 6, min_span: float = 0.25) -> Optional[str]:
+        """Why `track` is not a lip on the lip plane, or None (on it, or it cannot be told).
+
+        Every detection is reconstructed on the lip plane; one of a point dz below it (the lip of a
+        bottle lying on the belt, 0.13 m below) lands on the ray towards the camera, and as the
+        belt carries it, its reconstruction moves at H / (H + dz) of the belt's speed, H the
+        camera's height above the plane (exactly, for any tilt of a still camera). The track's own
+        speed over its last `points` detections (at least `min_points` over `min_span` s) against
+        the belt's estimate gives dz; beyond `max_dz` either way it is not a standing bottle's lip.
+        Needs the belt moving (`min_speed`): on a still belt nothing is told."""
+        b = self.belt
+        H = self.cam_height
+        if b is None or not b.valid or not math.isfinite(H) or H <= 0.05 or b.speed < min_speed:
+            return None
+        ts, P = track.measured_arrays(max_points=points)
+        if len(ts) < min_points or ts[-1] - ts[0] < min_span:
+            return None
+        tc = ts - ts.mean()
+        slope = (tc @ (P[:, :2] - P[:, :2].mean(axis=0))) / float(tc @ tc)  # (2,) m/s, least squares
+        ratio = float(np.hypot(*slope)) / b.speed
+        dz = H * (1.0 / ratio - 1.0) if ratio > 1e-3 else math.inf
+        if abs(dz) <= max_dz:
+            return None
+        where = "below" if dz > 0 else "above"
+        return (f"it moves at {ratio:.2f} x the belt's {b.speed:.3f} m/s over its last {len(ts)} detections: its lip "
+                f"{abs(dz) * 100:.0f} cm {where} the lip plane (at most {max_dz * 100:.0f})")
+
 
 def at_pose(T: np.ndarray, T_ref: np.ndarray, max_dist: float = 0.005, max_angle_deg: float = 1.0) -> bool:
     """Is pose T within max_dist (m) and max_angle (deg) of T_ref?"""
@@ -309,6 +339,9 @@ class PickPlanner:
         if not perception.fresh(now):
             raise NoGoal("prediction", f"no camera frame for {now - perception.last_stamp:.2f} s (the arm away, or "
                                        "the camera silent): the tracks are not current")
+        why = perception.off_plane(track)
+        if why is not None:
+            raise NoGoal("prediction", f"bottle {track.id} is not on the lip plane (a fallen bottle?): {why}")
         if self.strategy == "follow":
             return self.follow_goal(perception, track, now, q_now)
         return self.wait_goal(perception, track, now, q_now)
@@ -486,6 +519,11 @@ def choose_auto(perception: Perception, picker: PickPlanner, now: float, q_now, 
             elif ledger is not None:  # out of view: it keeps the reason it had while in view
                 ledger.note(t.id, reason("few_fresh", f"not in the newest frames (last seen {age:.2f} s before)"),
                             keep=True)
+            continue
+        why = perception.off_plane(t)
+        if why is not None:  # a fallen bottle, seen from above, is not a lip to grasp
+            skip("off plane")
+            note(t.id, reason("off_plane", why))
             continue
         # reachable where the pick will be, and still a little later (the goal's own horizon may
         # come out longer than the last one)

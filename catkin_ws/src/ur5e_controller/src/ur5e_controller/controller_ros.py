@@ -1057,16 +1057,18 @@ class ControllerNode:
         for t in tracks:
             if t.id < 0:
                 continue
+            off = self.perception.off_plane(t) is not None
             uv = (math.nan, math.nan)
             if t.last_seen == d.header.stamp.to_sec():
                 px, front = cam.project(t.position[None], T_base_cam)
                 if front[0]:
                     uv = (float(px[0, 0]), float(px[0, 1]))
-                    shown.append((t.id, uv))
+                    shown.append((t.id, uv, off))
             v = t.velocity
             msg.bottles.append(TrackedBottle(id=t.id, confirmed=t.confirmed, position=Point(*map(float, t.position)),
                                              velocity=Vector3(*[float(x) if np.isfinite(x) else 0.0 for x in v]),
-                                             last_seen=t.last_seen, u=float(uv[0]), v=float(uv[1]), hits=t.hits))
+                                             last_seen=t.last_seen, u=float(uv[0]), v=float(uv[1]), hits=t.hits,
+                                             off_plane=off))
         self.pub_tracks.publish(msg)
         b = self.perception.belt
         if b is not None:
@@ -1091,9 +1093,10 @@ class ControllerNode:
             return
         for u, v in zip(d.u, d.v):
             cv2.circle(img, (int(round(u)), int(round(v))), 5, (255, 255, 0), 1)
-        for tid, (u, v) in shown:
-            colour = (255, 60, 60) if tid == self.target else (60, 255, 60)
-            cv2.putText(img, str(tid), (int(u) + 7, int(v) - 7), cv2.FONT_HERSHEY_SIMPLEX, 0.5, colour, 1, cv2.LINE_AA)
+        for tid, (u, v), off in shown:
+            colour = (255, 60, 60) if tid == self.target else (150, 150, 150) if off else (60, 255, 60)
+            cv2.putText(img, f"{tid} fallen?" if off else str(tid), (int(u) + 7, int(v) - 7), cv2.FONT_HERSHEY_SIMPLEX,
+                        0.5, colour, 1, cv2.LINE_AA)
         goal = self._target_goal
         if goal is not None:
             uv = self.perception.camera.project(goal.lip[None], T_base_cam)[0][0]
@@ -1118,9 +1121,11 @@ class ControllerNode:
             m.header = msg.header
             m.pose.position, m.pose.orientation.w = b.position, 1.0
             m.scale.x = m.scale.y = m.scale.z = 0.025
-            m.color = ColorRGBA(1.0, 0.3, 0.3, 0.9) if b.id == self.target else ColorRGBA(0.3, 1.0, 0.3, 0.8)
+            m.color = (ColorRGBA(1.0, 0.3, 0.3, 0.9) if b.id == self.target else ColorRGBA(0.6, 0.6, 0.6, 0.8)
+                       if b.off_plane else ColorRGBA(0.3, 1.0, 0.3, 0.8))
             arr.markers.append(m)
-            t = Marker(type=Marker.TEXT_VIEW_FACING, action=Marker.ADD, ns="track_ids", id=b.id, text=str(b.id))
+            t = Marker(type=Marker.TEXT_VIEW_FACING, action=Marker.ADD, ns="track_ids", id=b.id,
+                       text=f"{b.id} fallen?" if b.off_plane else str(b.id))
             t.header = msg.header
             t.pose.position = Point(b.position.x, b.position.y, b.position.z + 0.04)
             t.pose.orientation.w = 1.0

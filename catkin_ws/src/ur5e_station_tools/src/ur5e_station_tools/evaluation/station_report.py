@@ -171,6 +171,48 @@ def idf1(frames: Sequence[Frame], truth: Sequence[TruthSample], camera, max_dist
             "mota": float(r["mota"].iloc[0]), "objects": int(r["num_unique_objects"].iloc[0]), "frames": n}
 
 
+def toppled(rec: "Recording", camera=None, belt_z: float = 0.5, px_tol: float = 15.0) -> dict:
+    """Bottles knocked over on the belt (FALLEN in a ground-truth sample with the lip still at
+    the belt's height, above `belt_z` m in the world) and what the station did about them:
+    `grasped` (taken by the gripper after they fell) and `attempts` (picks whose target track, in
+    its last frame before the goal, was within px_tol pixels of such a bottle's lip in the image:
+    the track followed the lying bottle; needs the camera model)."""
+    fell_at: Dict[int, float] = {}
+    for smp in rec.truth:
+        for i, z, st in zip(smp.ids, smp.lips[:, 2], smp.states):
+            if st == FALLEN and z > belt_z and int(i) not in fell_at:
+                fell_at[int(i)] = smp.stamp
+    grasped = sorted({e.id for e in rec.events if e.event == "state" and e.new_state == GRASPED
+                      and e.id in fell_at and e.stamp > fell_at[e.id]})
+    attempts = []
+    if camera is not None and fell_at and rec.frames:
+        stamps = np.fromiter((f.stamp for f in rec.frames), float, len(rec.frames))
+        for p in rec.picks:
+            if p.sent is None:
+                continue
+            i = int(np.searchsorted(stamps, p.sent, side="right")) - 1
+            while i >= 0 and p.track_id not in rec.frames[i].hyp_ids:
+                i -= 1
+            if i < 0 or p.sent - rec.frames[i].stamp > 5.0:
+                continue
+            f = rec.frames[i]
+            s = truth_at(rec.truth, f.stamp)
+            if s is None:
+                continue
+            lying = [j for j, b in enumerate(s.ids) if int(b) in fell_at and fell_at[int(b)] <= f.stamp
+                     and s.states[j] == FALLEN]
+            if not lying:
+                continue
+            hyp = f.hyp_points.reshape(-1, 3)[list(f.hyp_ids).index(p.track_id)]
+            uv_t, _ = camera.project(hyp[None], f.T_world_cam)
+            uv_b, front = camera.project(s.lips[lying], f.T_world_cam)
+            d = np.linalg.norm(uv_b - uv_t, axis=1)
+            if np.any(front & (d <= px_tol)):
+                attempts.append(p.attempt)
+    return {"bottles": len(fell_at), "ids": sorted(fell_at), "grasped": len(grasped), "attempts": len(attempts),
+            "attempt_numbers": attempts}
+
+
 def passed_class(why: str) -> str:
     """The kind of a controller's "passed" reason (its text without the numbers: adapt.REASONS)."""
     from ur5e_controller.adapt import REASONS
@@ -363,6 +405,7 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
         report["id_switches"] = m["num_switches"]
     else:
         report["idf1"] = math.nan
+    report["toppled"] = toppled(rec, camera)
     est = [s for _, s, v in rec.belt_estimates if v]
     report["belt_speed_estimated_p50"] = round(_percentile(est, 50), 4)
     return {"report": report, "picks": rows}
@@ -401,6 +444,10 @@ def markdown(report: dict, scenario: dict, files: Dict[str, str]) -> str:
     if r.get("controller_passed"):
         lines += ["", "Bottles the controller let pass (its pick log): " +
                   ", ".join(f"{k} {v}" for k, v in r["controller_passed"].items())]
+    top = r.get("toppled")
+    if top and top.get("bottles"):
+        lines.append(f"Toppled on the belt: {top['bottles']} bottles {top['ids']}; picks sent at them: "
+                     f"{top['attempts']} {top['attempt_numbers'] or ''}; grasped after they fell: {top['grasped']}")
     if r.get("controller_restarts"):
         lines.append(f"Controller restarts: {r['controller_restarts']}")
     if files:
