@@ -331,9 +331,11 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
             for b, entry in zip(bumps, calibration.setdefault("bumps", [{} for _ in bumps])):
                 det = next((f for f in failed if f >= b), None)
                 ok_after = next((p for p in passed if det is not None and p > det), None)
-                sent = [(p.sent - t_start, p.success_reported) for p in rec.picks if p.sent is not None]
+                # (sent, placed) of every goal, placed as the simulator's physics judged it
+                sent = [(row["sent"] - t_start, row["success"]) for row in result["picks"] if row["sent"] is not None]
                 entry.update({"t": b, "detected_after_s": None if det is None else round(det - b, 2),
                               "failed_picks_after_bump": sum(1 for t, ok in sent if t >= b and not ok),
+                              "picks_sent_before_detection": sum(1 for t, _ in sent if t >= b and (det is None or t < det)),
                               "picks_sent_on_the_bad_calibration": sum(1 for t, _ in sent if det is not None and det <= t
                                                                        and (ok_after is None or t < ok_after))})
             first = calibration["bumps"][0]  # the first bump's figures at the top, for the results table

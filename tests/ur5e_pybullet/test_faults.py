@@ -254,14 +254,20 @@ def test_belt_speed_fault_changes_the_belt_and_restores_it(sim):
 
 
 # ------------------------------------------------------------------------------ nudge
-def test_a_nudge_pushes_the_nearest_bottle_sideways_by_physics(sim):
+def two_bottles(sim):
+    """Two bottles riding the belt 0.2 m apart, settled for 0.5 s: (the nearer one, the farther)."""
     path = sim.belt_path
     bottles = []
     for s_ in (-0.5, -0.3):
         p = path.point(s_, 0.0)
         bottles.append(sim.spawn_bottle(URDF_BOTTLE, p, velocity=path.surface_velocity(p, 0.1)))
     run(sim, 0.5)
-    near, far = bottles[1], bottles[0]
+    return bottles[1], bottles[0]
+
+
+def test_a_nudge_pushes_the_nearest_bottle_sideways_by_physics(sim):
+    path = sim.belt_path
+    near, far = two_bottles(sim)
     x_target = near.last_pose[0][0] + 0.01
     sim.faults.add(make_fault("nudge", 1.0, 0.6, {"x": x_target, "dy": 0.05}), sim.t)
     lats, t = [], []
@@ -284,12 +290,7 @@ def test_a_nudge_pushes_the_nearest_bottle_sideways_by_physics(sim):
 @pytest.mark.parametrize("side", [1, -1])
 def test_a_topple_knocks_the_nearest_bottle_over_onto_the_belt_by_physics(sim, side):
     path = sim.belt_path
-    bottles = []
-    for s_ in (-0.5, -0.3):
-        p = path.point(s_, 0.0)
-        bottles.append(sim.spawn_bottle(URDF_BOTTLE, p, velocity=path.surface_velocity(p, 0.1)))
-    run(sim, 0.5)
-    near, far = bottles[1], bottles[0]
+    near, far = two_bottles(sim)
     sim.faults.add(make_fault("topple", 1.0, 0.0, {"x": near.last_pose[0][0] + 0.01, "side": side}), sim.t)
     run(sim, 0.45)
     sim.update_bottles()
