@@ -18,8 +18,12 @@ the controller in manual mode, camera bumps injected by this script (sim/inject_
                                                     along the camera's x) the check flags
 and the drift monitor (unless --drift-minutes 0) on a fault-free auto run at the operating point:
   drift_false_alarms, drift_minutes, drift_false_alarms_per_hour
+
+Each part runs its own station and ROS node, so each is a worker process of its own (rospy can
+join one master once per process).
 """
 import argparse
+import json
 import os
 import subprocess
 import sys
@@ -48,12 +52,32 @@ def main(argv):
     ap.add_argument("--repeats", type=int, default=5, help="checks with nothing changed (false alarms, noise)")
     ap.add_argument("--drift-minutes", type=float, default=10.0, help="sim minutes of the drift monitor's fault-free "
                                                                        "run (0: skip)")
+    ap.add_argument("--part", choices=("routines", "check", "drift"), help=argparse.SUPPRESS)  # a worker
     a = ap.parse_args(argv)
     sys.path.insert(0, HERE)
-    from stationlib import Station, progress, wait_for_clock
-
     out = a.keep or tempfile.mkdtemp(prefix="bench_calib_")
     os.makedirs(out, exist_ok=True)
+    if a.part:
+        work = {"routines": lambda: _routines_bench(out, a.views), "check": lambda: _check_bench(out, a.repeats),
+                "drift": lambda: _drift_bench(out, a.drift_minutes)}[a.part]
+        print(json.dumps(work()))
+        return None
+    result = {}
+    parts = ["routines"] + (["check"] if a.check else []) + (["drift"] if a.drift_minutes > 0 else [])
+    for part in parts:
+        res = subprocess.run([sys.executable, os.path.abspath(__file__), "--part", part, "--keep", out, "--views",
+                              str(a.views), "--repeats", str(a.repeats), "--drift-minutes", str(a.drift_minutes)],
+                             stdout=subprocess.PIPE, text=True)
+        if res.returncode != 0:
+            raise SystemExit(f"bench calibration: the {part} part failed (exit {res.returncode})")
+        result.update(json.loads(res.stdout.strip().splitlines()[-1]))
+    return result
+
+
+def _routines_bench(out, views):
+    """Both routines from scratch on the camera of TRUTH, scored against it."""
+    from stationlib import Station, progress, wait_for_clock
+
     truth_file = os.path.join(out, "truth.yaml")
     with open(truth_file, "w") as f:
         yaml.safe_dump(TRUTH, f)
@@ -75,8 +99,8 @@ def main(argv):
         env = dict(os.environ)
         for launch, extra in (("calibrate_intrinsics.launch", {"output": cam}),
                               ("calibrate_handeye.launch", {"output": mount, "intrinsics_file": cam})):
-            progress(f"bench calibration: {launch} with {a.views} views ...")
-            r = subprocess.run(["roslaunch", "ur5e_calibration", launch, f"views:={a.views}"] +
+            progress(f"bench calibration: {launch} with {views} views ...")
+            r = subprocess.run(["roslaunch", "ur5e_calibration", launch, f"views:={views}"] +
                                [f"{k}:={v}" for k, v in extra.items()], env=env, stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True)
             with open(os.path.join(out, launch + ".log"), "w") as f:
@@ -101,12 +125,8 @@ def main(argv):
             "rms_px": round(rep["result"]["rms_px"], 4),
             "handeye_trans_mm": round(mm, 3), "handeye_rot_deg": round(deg, 4), "handeye_method": method,
             "nominal_trans_mm": round(n_mm, 3), "nominal_rot_deg": round(n_deg, 4),
-            "true_k1": Dt[0], "views": a.views, "results_dir": out,
+            "true_k1": Dt[0], "views": views, "results_dir": out,
         }
-    if a.check:
-        result.update(_check_bench(out, a.repeats))
-    if a.drift_minutes > 0:
-        result.update(_drift_bench(out, a.drift_minutes))
     return result
 
 
@@ -201,5 +221,5 @@ def _drift_bench(out, minutes):
             "drift_false_alarms_per_hour": round(len(alarms) * 60.0 / minutes, 2)}
 
 
-if __name__ == "__main__":
-    print(main(sys.argv[1:]))
+if __name__ == "__main__":  # a part's worker
+    main(sys.argv[1:])

@@ -34,6 +34,18 @@ def test_a_bottle_held_at_start_goes_into_the_bin_even_in_manual_mode_but_only_a
     assert c2.decide(sit(holding=True), 1.0).step == Step.WAIT
 
 
+def test_after_the_movement_server_restarts_a_held_bottle_goes_into_the_bin_in_manual_mode_too():
+    c = PickCycle()
+    assert c.decide(sit(), 0.0).step == Step.WAIT
+    assert c.decide(sit(holding=True), 1.0).step == Step.WAIT, "held, but no restart: it waits for an intent"
+    c.restarted()  # the movement server's new start stamp
+    d = c.decide(sit(holding=True), 2.0)
+    assert d.step == Step.PLACE_HELD and c.state == State.PLACING, d
+    c.done(Step.PLACE_HELD, True, "", "", 3.0)
+    c.restarted()  # restarted empty: nothing to place
+    assert c.decide(sit(), 4.0).step == Step.WAIT
+
+
 def test_with_an_intent_a_held_bottle_goes_to_the_bin_before_the_arm_goes_home_before_a_pick():
     c = PickCycle()
     assert c.decide(sit(holding=True, at_home=False, auto=True), 1.0).step == Step.PLACE_HELD

@@ -210,3 +210,10 @@ def test_closing_on_a_lip_stalls_and_the_bottle_is_held(sim):
     assert 0.015 < gap < 0.025
     assert r.position == pytest.approx(0.085 - 0.017 - gap, abs=DPT), "inverted gap"
     assert sim.gripper.attached == b.body, "held physically (both pads touch it)"
+    # a second close while it is held (a restarted movement server's gentle probe) stalls on it at
+    # once, as the real gripper re-stalls on its object: it succeeds, stalled, and drops nothing
+    logic2 = ServerLogic(P)
+    what, r, n = run_goal(sim, hw, logic2, 0.0, 30.0, timeout=3.0)
+    assert what == "succeeded", f"a close on a held bottle never ended ({what})"
+    assert r.stalled and n <= 10, (r, n)
+    assert sim.gripper.attached == b.body and sim.gripper.status().gap == pytest.approx(gap, abs=1e-3)

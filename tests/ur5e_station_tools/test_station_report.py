@@ -169,6 +169,10 @@ def test_a_toppled_bottle_is_counted_and_a_pick_on_it_is_found():
             smp.states[j] = sr.FALLEN
             smp.lips[j] = smp.lips[j] + [0.0, 0.1, -0.13]
     rec.events.append(sr.BottleEvent(20.0, 4, "state", sr.FALLEN))
+    # bottle 3 passes through FALLEN for 0.3 s as it falls off the belt's end: not toppled
+    for smp in rec.truth:
+        if 39.7 <= smp.stamp < 40.0:
+            smp.states[list(smp.ids).index(3)] = sr.FALLEN
     for k in range(30):
         t = 24.0 + k / 15.0
         s = sr.truth_at(rec.truth, t)

@@ -7,3 +7,5 @@ bool holding                   # the fingers were stopped on something with the 
 bool stalled                   # the last stroke's result: an object stopped the fingers
 float64 closing_time           # s, the full stroke's time the closes are timed with
 string closing_time_source     # parameter, file, measured, learned (from later strokes), nominal
+time server_started            # when this movement server started serving goals (sim time; 0 until then):
+                               # a new value, it restarted

@@ -47,11 +47,12 @@ class TestRestart(unittest.TestCase):
     def wait_for(self, cond, sim_seconds, what):
         stationtest.wait_until(self, cond, sim_seconds, what, poll=0.05)
 
-    def test_killed_controller_places_the_held_bottle_after_its_respawn(self):
-        res = self.spawn(SpawnBottleRequest(name="held", model_xml=bottle_urdf(BottleSpec()),
-                                            pose=Pose(Point(0.1, 0.5, 0.7505), Quaternion(0, 0, 0, 1)),
-                                            color=ColorRGBA(0.2, 0.6, 0.9, 1), lip_diameter=0.02,
-                                            height=BottleSpec().height))
+    def hold_a_bottle(self, name, x, color):
+        """A bottle spawned on the (still) belt at world x and picked by the test through the
+        movement action, as a crashed pick leaves it: held. Returns its id."""
+        res = self.spawn(SpawnBottleRequest(name=name, model_xml=bottle_urdf(BottleSpec()),
+                                            pose=Pose(Point(x, 0.5, 0.7505), Quaternion(0, 0, 0, 1)),
+                                            color=ColorRGBA(*color), lip_diameter=0.02, height=BottleSpec().height))
         self.assertTrue(res.success, res.message)
         self.wait_for(lambda: self.bottle(res.id) is not None, 5, "the spawned bottle in the ground truth")
         lip = self.bottle(res.id).lip
@@ -61,10 +62,14 @@ class TestRestart(unittest.TestCase):
         self.assertTrue(self.move.wait_for_result(rospy.Duration(60)), "the test's own pick did not end")
         self.assertTrue(self.move.get_result().success, self.move.get_result().reason)
         self.assertEqual(self.bottle(res.id).state, BottleState.GRASPED)
+        return res.id
+
+    def test_killed_controller_places_the_held_bottle_after_its_respawn(self):
+        bid = self.hold_a_bottle("held", 0.1, (0.2, 0.6, 0.9, 1))
         pid = node_pid("/controller")
         os.kill(pid, signal.SIGKILL)  # a crash: no shutdown hooks, the log is what it was
-        self.wait_for(lambda: self.bottle(res.id).state == BottleState.IN_BIN, 120,
-                      f"the respawned controller placing the held bottle (state {self.bottle(res.id).state})")
+        self.wait_for(lambda: self.bottle(bid).state == BottleState.IN_BIN, 120,
+                      f"the respawned controller placing the held bottle (state {self.bottle(bid).state})")
         self.assertNotEqual(node_pid("/controller"), pid, "the controller was not respawned")
         # the controller logs the place once its motion (release, lift, home) has ended
         self.wait_for(lambda: any(r["kind"] == "note" for r in picklog.read(self.log_path)), 30,
@@ -74,6 +79,27 @@ class TestRestart(unittest.TestCase):
         self.assertGreaterEqual(len(starts), 2, f"the pick log lost the first start or never saw the second: {rows}")
         notes = [r for r in rows if r["kind"] == "note" and "held at start" in r["reason"]]
         self.assertTrue(notes and notes[-1]["success"], f"no successful 'placed a bottle held at start' row: {rows}")
+
+    def test_m_killed_movement_server_keeps_the_held_bottle_and_it_is_placed(self):
+        """Manual mode: the movement server crashes while the gripper holds a bottle. Its respawn
+        must not open the gripper (no closing-time measurement while anything may be held), and
+        the bottle is placed in the bin before anything else."""
+        bid = self.hold_a_bottle("held2", 0.05, (0.9, 0.6, 0.2, 1))
+        self.assertEqual(self.status.mode, "manual")
+        states = []
+        sub = rospy.Subscriber("sim/ground_truth", BottleStateArray,
+                               lambda m: states.extend(b.state for b in m.bottles if b.id == bid), queue_size=5)
+        pid = node_pid("/movement")
+        os.kill(pid, signal.SIGKILL)
+        self.wait_for(lambda: self.bottle(bid).state == BottleState.IN_BIN, 120,
+                      f"the held bottle placed after the movement server's respawn (state {self.bottle(bid).state})")
+        sub.unregister()
+        self.assertNotEqual(node_pid("/movement"), pid, "the movement server was not respawned")
+        # held, then falling free into the bin (released over it), then in it: nothing else
+        dropped = sorted(set(states) - {BottleState.GRASPED, BottleState.FREE, BottleState.IN_BIN})
+        self.assertEqual(dropped, [], f"the bottle left the gripper elsewhere than in the bin (states {dropped})")
+        self.wait_for(lambda: self.status.state == "idle" and not self.status.holding, 60,
+                      f"the controller idle after the place (state {self.status.state}: {self.status.message[:120]!r})")
 
     def test_z_movement_server_respawns_and_serves_again(self):
         pid = node_pid("/movement")

@@ -329,7 +329,16 @@ class ControllerNode:
 
     def _on_gripper(self, m: GripperState):
         with self._lock:
-            self._gripper = m
+            prev, self._gripper = self._gripper, m
+        if prev is not None and m.server_started != prev.server_started and not m.server_started.is_zero():
+            # the movement server restarted (a crash mid-pick, say) and serves goals again: what it
+            # may hold goes to the bin before anything else, in auto or manual mode, as after this
+            # controller's own start (once this client's goals reach the new server: _turn)
+            rospy.logwarn("controller: the movement server restarted (its gripper state says %s)",
+                          "it holds something" if m.known and m.holding else
+                          "it is empty" if m.known else "it does not know whether it holds something")
+            self._movement_restarted = True
+            self._event("note", None, True, "", "the movement server restarted")
 
     def holding(self) -> Optional[bool]:
         """Does the gripper hold something (the movement server's gripper state, from the gripper
@@ -626,6 +635,13 @@ class ControllerNode:
 
     def _turn(self):
         """One turn of the pick cycle: decide (cycle.py), then carry the step out."""
+        if getattr(self, "_movement_restarted", False):
+            # a goal sent before this client's goal topic has connected to the new server is lost
+            if not self.move.wait_for_server(rospy.Duration(2.0)):
+                self.message = "the movement server restarted: waiting for its goal topic to connect"
+                return
+            self._movement_restarted = False
+            self.cycle.restarted()
         s = self.situation()
         d = self.cycle.decide(s, rospy.get_time())
         if d.step == Step.WAIT:

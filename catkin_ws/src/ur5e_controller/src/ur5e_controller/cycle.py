@@ -195,6 +195,11 @@ class PickCycle:
         self._set(State.STOPPED, now)
         self.stop_reason = f"stopped: {reason}. Nothing moves until the operator resumes (auto on, or a pick)"
 
+    def restarted(self):
+        """The movement server restarted: the next decision is a first one again (a bottle held
+        is placed before anything else, in manual mode too)."""
+        self.started = False
+
     def resume(self, now: float, robot_stopped: Optional[str] = None) -> Optional[str]:
         """The operator resumes (auto on, a pick asked for): None if the cycle may go on, else why
         not (the robot is still stopped)."""

@@ -204,6 +204,7 @@ class MovementServer:
         rospy.Subscriber(grip_action.rstrip("/") + "/feedback", GripperCommandActionFeedback, self._on_grip_feedback,
                          queue_size=100)
         self.pub_gripper = rospy.Publisher("~gripper_state", GripperStateMsg, queue_size=5, latch=True)
+        self.started = rospy.Time(0)   # on ~gripper_state once goals are served: a controller tells a restart by it
         for name, client, action in (("arm", self.arm, p("arm_action", "", str)), ("gripper", self.grip, grip_action)):
             if not client.wait_for_server(rospy.Duration(60.0)):
                 raise MotionError(f"no {name} action server at {action!r} (is the driver running? ~{name}_action)")
@@ -241,7 +242,15 @@ class MovementServer:
         rospy.Service("~move_to_joints", MoveToJoints, self._srv_move_to_joints)
         rospy.Service("~set_home", MoveToJoints, self._srv_set_home)
         threading.Thread(target=self._executor, daemon=True, name="movement_executor").start()
+        if not self._arm_still():
+            # a trajectory the previous server sent (it crashed mid-motion) may still run for seconds:
+            # a goal planned from the moving arm would be refused by the arm controller
+            rospy.loginfo("movement: the arm is moving (a trajectory sent before this server started): goals are "
+                          "served once it is at rest")
+            self.settled_joints(timeout=30.0)
         self.server.start()
+        self.started = rospy.Time.now()
+        self._publish_gripper()
         rospy.loginfo("movement: ready (planning frame %s, home %s, gripper %s)", self.plan_frame,
                       np.round(self.cfg.home_joints, 3).tolist(),
                       "holding something" if self.gstate.holding else "empty" if self.gstate.holding is False
@@ -363,7 +372,7 @@ class MovementServer:
         g = self.gstate
         m = GripperStateMsg(known=g.holding is not None, gap=g.gap if g.gap is not None else math.nan,
                             holding=bool(g.holding), stalled=g.stalled, closing_time=self.closing_time,
-                            closing_time_source=self.closing_source)
+                            closing_time_source=self.closing_source, server_started=self.started)
         m.header.stamp = rospy.Time.from_sec(max(0.0, g.stamp)) if math.isfinite(g.stamp) else rospy.Time.now()
         self.pub_gripper.publish(m)
 

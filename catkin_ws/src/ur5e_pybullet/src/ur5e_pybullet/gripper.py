@@ -131,7 +131,11 @@ class GripperSim:
         may be grasped (the bottles)."""
         (ql, qr), (vl, vr), _ = self.finger_positions()
         if self.attached is not None:
-            # squeezing a held body: keep the fingers where the body stopped them
+            # squeezing a held body: keep the fingers where the body stopped them; a close commanded
+            # while it is held (a restarted movement server's probe) stalls on it at once, as the
+            # real gripper's re-stall on the object (gOBJ 2) does
+            if self.moving:
+                self.moving, self.stalled = False, True
             self._hold(ql, qr)
             return
         if not self.moving:

@@ -171,17 +171,22 @@ def idf1(frames: Sequence[Frame], truth: Sequence[TruthSample], camera, max_dist
             "mota": float(r["mota"].iloc[0]), "objects": int(r["num_unique_objects"].iloc[0]), "frames": n}
 
 
-def toppled(rec: "Recording", camera=None, belt_z: float = 0.5, px_tol: float = 15.0) -> dict:
-    """Bottles knocked over on the belt (FALLEN in a ground-truth sample with the lip still at
-    the belt's height, above `belt_z` m in the world) and what the station did about them:
+def toppled(rec: "Recording", camera=None, belt_z: float = 0.5, px_tol: float = 15.0, lying: float = 1.0) -> dict:
+    """Bottles knocked over on the belt (FALLEN in the ground-truth samples, the lip still at the
+    belt's height, above `belt_z` m in the world, for at least `lying` s: a bottle falling off
+    the belt's end passes through FALLEN at that height for a moment) and what the station did
+    about them:
     `grasped` (taken by the gripper after they fell) and `attempts` (picks whose target track, in
     its last frame before the goal, was within px_tol pixels of such a bottle's lip in the image:
     the track followed the lying bottle; needs the camera model)."""
-    fell_at: Dict[int, float] = {}
+    first: Dict[int, float] = {}
+    last: Dict[int, float] = {}
     for smp in rec.truth:
         for i, z, st in zip(smp.ids, smp.lips[:, 2], smp.states):
-            if st == FALLEN and z > belt_z and int(i) not in fell_at:
-                fell_at[int(i)] = smp.stamp
+            if st == FALLEN and z > belt_z:
+                first.setdefault(int(i), smp.stamp)
+                last[int(i)] = smp.stamp
+    fell_at = {i: t for i, t in first.items() if last[i] - t >= lying}
     grasped = sorted({e.id for e in rec.events if e.event == "state" and e.new_state == GRASPED
                       and e.id in fell_at and e.stamp > fell_at[e.id]})
     attempts = []
