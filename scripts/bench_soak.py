@@ -1,11 +1,14 @@
 """`scripts/bench soak [--minutes M] [--scenario FILE]`: the station in auto mode for M sim-minutes
 (default 30) with faults on (scenarios/faults.yaml: a jittery camera link, dropouts, a slow
-gripper, a lighting change, nudged bottles, a belt speed change, the detector killed and
-respawned), its schedule repeated for the whole run. Prints:
+gripper, a lighting change, nudged and toppled bottles, a belt speed change, the detector, the
+movement server and the controller killed (SIGKILL) and respawned, the last two while a pick or
+place runs), its schedule repeated for the whole run. Prints:
 
-    crashes              node deaths in the launch log, less the scheduled detector kills
+    crashes              node deaths in the launch log that no scheduled kill explains
+    crashes_unrecovered  crashes, plus the kills after which no goal sent placed a bottle within
+                         30 sim-s (next_placed_after_kill_s_max: the longest wait)
     deaths_by_node       every death the launch log reports, by node (the kills included)
-    detector_kills       kills the scenario made
+    detector_kills, node_kills (by node), node_kills_while_busy, node_kills_holding
     rss_growth_pct       total resident memory of the station's processes: the mean of the last
                          5 sampled minutes against the mean of minutes 2 to 7 (after warm-up)
     rss_mb_start, rss_mb_end, rss_growth_pct_by_process (the largest growths, same windows)
@@ -13,6 +16,10 @@ respawned), its schedule repeated for the whole run. Prints:
     dropped_outside_bin  bottles once held that ended anywhere but the bin
     success_rate         the report's (placed in the bin / attempts), picks_per_min, attempts
     controller_restarts  from the controller's pick log
+    pick_log_rows_lost   pick events heard on ~pick_events whose row is not in the pick log (the
+                         controller logs before it publishes: acknowledged rows lost);
+                         pick_log_rows_skipped: lines the reader could not parse
+    toppled              bottles lying on the belt (ground truth), picks sent at them, grasped
 
 The report directory (report.json, pick_log.csv, ...) is kept (`report_dir`).
 """
@@ -30,6 +37,10 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 FAULTS = os.path.join(os.path.dirname(HERE), "catkin_ws", "src", "ur5e_station_tools", "scenarios", "faults.yaml")
 
 
+KILL_MARGIN_S = 90.0  # no scheduled kill in the last 90 s of a run (60 s busy wait + 30 s to recover)
+RECOVERED_S = 30.0  # sim s from a node kill to the next bottle placed, for the kill to count as recovered
+
+
 def extended(s: dict, duration: float) -> dict:
     """The scenario with its fault and belt schedules repeated every `s['duration']` s up to
     `duration` (a fault that starts at 0 and lasts the whole run stays one)."""
@@ -38,8 +49,10 @@ def extended(s: dict, duration: float) -> dict:
     out = dict(s, duration=duration)
     faults = {}
     for kind, entries in (s.get("faults") or {}).items():
-        if kind == "kill_detector":
-            faults[kind] = sorted(t + k * period for k in range(reps) for t in entries if t + k * period < duration)
+        if kind.startswith("kill_"):  # kill_detector, kill_movement, kill_controller: lists of times, none so
+            # near the end that the station could not show it recovered (a busy kill waits up to 60 s)
+            end = duration - KILL_MARGIN_S if duration > 2 * KILL_MARGIN_S else duration
+            faults[kind] = sorted(t + k * period for k in range(reps) for t in entries if t + k * period < end)
             continue
         rep = []
         for e in entries:
@@ -143,11 +156,8 @@ def main(argv):
         shutil.copy(state["log"], os.path.join(out, "roslaunch.out"))
     with open(os.path.join(out, "rss_samples.json"), "w") as f:
         json.dump([{"t": t, "total_kb": tot, "by_process_kb": per} for t, tot, per in samples], f)
-    kills = len(s["faults"].get("kill_detector", []))
     by_node = state["deaths"]
-    det = sum(v for k, v in by_node.items() if k.startswith("object_detect"))
-    crashes = sum(by_node.values()) - min(det, kills)
-
+    cf = crash_figures(by_node, rep.get("node_crashes", []))
     def window(lo, hi):
         w = [x for x in samples if lo <= x[0] < hi]
         return w or samples[:1]
@@ -165,9 +175,7 @@ def main(argv):
             by_proc[n] = round(100.0 * (sum(l_) / len(l_) - sum(f_) / len(f_)) / (sum(f_) / len(f_)), 2)
     top = dict(sorted(by_proc.items(), key=lambda kv: -abs(kv[1]))[:6])
     return {
-        "crashes": int(crashes),
-        "deaths_by_node": by_node,
-        "detector_kills": kills,
+        **cf,
         "rss_growth_pct": round(growth, 2),
         "rss_mb_start": round(mean(first) / 1024, 1) if samples else None,
         "rss_mb_end": round(mean(last) / 1024, 1) if samples else None,
@@ -180,10 +188,36 @@ def main(argv):
         "picks_per_min": rep["picks_per_min"],
         "misses_by_cause": rep["misses_by_cause"],
         "controller_restarts": rep["controller_restarts"],
+        "pick_log_rows_lost": rep["pick_log_rows_lost"],
+        "pick_log_rows_skipped": rep["pick_log_rows_skipped"],
+        "pick_log_events_heard": rep["pick_log_events_heard"],
+        "toppled": {k: v for k, v in rep["toppled"].items() if k in ("bottles", "grasped", "attempts")},
         "sim_minutes": a.minutes,
         "real_time_factor": rep["real_time_factor"],
         "report_dir": out,
         "_save_name": "soak",
+    }
+
+
+def crash_figures(by_node: dict, node_crashes: list) -> dict:
+    """The crash figures of a run from the deaths roslaunch reported ({node: count}) and the
+    scenario's kills as the runner made them (report.json's node_crashes)."""
+    made = {}                        # by roslaunch's node name
+    for c in node_crashes:
+        if c["done"]:
+            made[c["node"].strip("/")] = made.get(c["node"].strip("/"), 0) + 1
+    crashes = sum(max(0, n - made.get(k, 0)) for k, n in by_node.items())  # no kill explains them
+    after = [c["next_placed_after_s"] for c in node_crashes if c["done"]]
+    late = sum(1 for a in after if a is None or a > RECOVERED_S)
+    return {
+        "crashes": int(crashes),
+        "crashes_unrecovered": int(crashes) + late,
+        "deaths_by_node": by_node,
+        "detector_kills": made.get("object_detect", 0),
+        "node_kills": made,
+        "node_kills_while_busy": sum(1 for c in node_crashes if c["done"] and c["state"] in ("picking", "placing")),
+        "node_kills_holding": sum(1 for c in node_crashes if c["done"] and c["holding"]),
+        "next_placed_after_kill_s_max": max((a for a in after if a is not None), default=None),
     }
 
 

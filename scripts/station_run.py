@@ -145,7 +145,10 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         def world_xyz(p):  # the pick log's predictions are in the tracking (base) frame
             return (T_world_base @ np.array([p[0], p[1], p[2], 1.0]))[:3]
 
-        def on_pick(e):  # only for the grasp-time camera frames; the picks come from the pick log
+        heard = []                       # every pick event heard: (kind, attempt, track, stamp), to check the log
+
+        def on_pick(e):  # the grasp-time camera frames and the log check; the picks come from the pick log
+            heard.append((e.event, int(e.attempt), int(e.track_id), e.header.stamp.to_sec()))
             if e.event == "attempt":
                 with lock:
                     pending_frames.append((e.predicted_time, f"attempt{e.attempt:03d}_track{e.track_id}"))
@@ -201,6 +204,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         set_speed = rospy.ServiceProxy("/sim/set_belt_speed", SetBeltSpeed)
         resume_after = s["pick"]["resume_after_stop"]
         operator = {"stopped_at": None, "resumes": 0}
+        node_crashes = []                # the scenario's node kills as made (kill_movement, ...)
 
         def resume():
             """The operator after a robot stop: unlock, play, auto on (the controller waits for it)."""
@@ -235,9 +239,9 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
                              params_yaml=yaml.safe_dump(params, default_flow_style=True))
             if not r.success:
                 raise RuntimeError(f"the simulator refused the scenario's {kind} fault at t = {tf} s: {r.message}")
-        kills = scn.detector_kills(s)
+        kills = scn.node_kills(s)
         if scn.fault_requests(s) or kills:
-            say(f"station: {len(scn.fault_requests(s))} faults scheduled in the simulator, {len(kills)} detector kills")
+            say(f"station: {len(scn.fault_requests(s))} faults scheduled in the simulator, {len(kills)} node kills")
         say(f"station: controller up at sim t = {t_start:.1f} s; running {duration:.0f} s")
         last_print = t_start
         watch, aborted = RunWatch(), None
@@ -266,13 +270,21 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
                     operator["stopped_at"] = None if ok else now
                 elif c.state != "stopped":
                     operator["stopped_at"] = None
-            while kills and now - t_start >= kills[0]:
+            while kills and now - t_start >= kills[0][0]:
+                tk, node, busy = kills[0]
+                c = status[0]
+                if busy and now - t_start < tk + scn.BUSY_WAIT_S and not (c is not None and c.state in ("picking", "placing")):
+                    break  # wait for a pick or place to be running
                 kills.pop(0)
                 try:
-                    what = kill_node("/object_detect")
+                    what = kill_node(node)
                 except SimError as e:
-                    what = f"could not kill the detector: {e}"
-                say(f"  t = {now - t_start:5.1f} s  {what} (scenario fault)")
+                    what = f"could not kill {node}: {e}"
+                phase = f" while {c.state} (feedback {c.progress})" if busy and c is not None else ""
+                node_crashes.append({"t": round(now - t_start, 2), "node": node, "state": c.state if c else "",
+                                     "progress": int(c.progress) if c else 0, "holding": bool(c and c.holding),
+                                     "done": what.startswith(("killed", "asked"))})
+                say(f"  t = {now - t_start:5.1f} s  {what}{phase} (scenario fault)")
             with lock:
                 for pt, name in list(pending_frames):
                     if images and images[-1][0] >= pt:
@@ -295,7 +307,9 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         rec.wall_seconds = time.monotonic() - w_start
         calibration = _calibration_report(s, checks, t_start, tfb, mount_truth[0], cv)
         time.sleep(0.5)
+        heard_now = list(heard)          # before the log is read: each of these has its row by then
         rows, log_skipped = picklog.read_log(pick_log) if os.path.exists(pick_log) else ([], 0)
+        lost_rows = picklog.unlogged(heard_now, rows)
         for q in picklog.pair_attempts(rows, running=True):  # picks still running at the end are left out
             if q["result"] > rec.t_end:
                 continue
@@ -321,6 +335,15 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
     rep["scenario_values"] = s
     rep["driver"] = s["driver"]
     rep["pick_log_rows_skipped"] = log_skipped  # lines of the pick log cut or garbled (picklog.read_log)
+    # the controller logs a row before it publishes its event: an event heard without its row is
+    # an acknowledged row the log lost
+    rep["pick_log_rows_lost"] = len(lost_rows)
+    rep["pick_log_events_heard"] = len(heard_now)
+    rep["node_crashes"] = node_crashes  # the scenario's node kills as the runner made them
+    for c in node_crashes:  # recovered: the next bottle placed (the physics' verdict) of a goal sent after it
+        placed = [row["result"] - t_start for row in result["picks"]
+                  if row["success"] and row["sent"] is not None and row["sent"] - t_start >= c["t"]]
+        c["next_placed_after_s"] = round(min(placed) - c["t"], 2) if placed else None
     rep["aborted"] = aborted  # None: the run lasted its duration; else why it ended early
     if calibration:
         rep["calibration"] = calibration

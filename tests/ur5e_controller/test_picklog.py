@@ -206,3 +206,18 @@ def test_a_short_write_then_a_refusal_is_undone_and_written_later_in_order(tmp_p
     assert log.error is None and not log.pending
     rows, skipped = PL.read_log(str(p))
     assert [r["kind"] for r in rows] == ["start", "attempt", "result", "passed"] and skipped == 0
+
+
+def test_an_announced_event_without_its_row_is_found_lost(tmp_path):
+    p = str(tmp_path / "log.csv")
+    log = PL.PickLog(p)
+    log.write("attempt", 10.123456789, attempt=1, track_id=4)
+    log.write("result", 12.5, attempt=1, track_id=4, success=True)
+    log.write("passed", 13.0, attempt=1, track_id=5, reason="not reachable")
+    log.close()
+    rows = PL.read(p)
+    heard = [("attempt", 1, 4, 10.123456789), ("result", 1, 4, 12.5), ("passed", 1, 5, 13.0)]
+    assert PL.unlogged(heard, rows) == []
+    # a row the log does not hold; the same event twice needs two rows; another track is another row
+    lost = PL.unlogged(heard + [("result", 2, 6, 20.0), ("result", 1, 4, 12.5), ("passed", 1, 7, 13.0)], rows)
+    assert lost == [("result", 2, 6, 20.0), ("result", 1, 4, 12.5), ("passed", 1, 7, 13.0)]

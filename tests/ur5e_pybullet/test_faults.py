@@ -356,3 +356,16 @@ def test_a_camera_bump_moves_the_true_camera_at_its_time_and_for_good(sim):
     run(sim, 1.0)
     np.testing.assert_allclose(sim.true_camera_pose()[0], p1, atol=2e-5, err_msg="the bump lasts")
     assert any("camera_bump" in what for _, what in sim.faults.log)
+
+
+def test_tilt_is_the_angle_of_the_body_axis_from_the_vertical():
+    from scipy.spatial.transform import Rotation
+
+    from ur5e_pybullet.bottles import tilt
+
+    for deg, axis in [(0, "x"), (30, "x"), (90, "y"), (135, "x"), (180, "y")]:
+        q = Rotation.from_euler(axis, deg, degrees=True).as_quat()  # (x, y, z, w), as PyBullet
+        assert abs(math.degrees(tilt(q)) - deg) < 1e-6, (deg, axis)
+    # a turn about the vertical tilts nothing; an unnormalised quaternion reads the same
+    assert tilt(Rotation.from_euler("zx", [70, 20], degrees=True).as_quat()) == pytest.approx(math.radians(20))
+    assert tilt(2.0 * Rotation.from_euler("x", 40, degrees=True).as_quat()) == pytest.approx(math.radians(40))

@@ -6,7 +6,7 @@ import pytest
 
 from conftest import SRC
 from ur5e_pybullet.faults import make_fault
-from ur5e_station_tools.scenario import ScenarioError, detector_kills, fault_requests, load, validate
+from ur5e_station_tools.scenario import ScenarioError, detector_kills, fault_requests, load, node_kills, validate
 
 FAULTS_YAML = os.path.join(SRC, "ur5e_station_tools", "scenarios", "faults.yaml")
 
@@ -14,7 +14,7 @@ FAULTS_YAML = os.path.join(SRC, "ur5e_station_tools", "scenarios", "faults.yaml"
 def test_no_faults_by_default():
     s = validate({})
     assert all(v == [] for v in s["faults"].values())
-    assert fault_requests(s) == [] and detector_kills(s) == []
+    assert fault_requests(s) == [] and detector_kills(s) == [] and node_kills(s) == []
 
 
 def test_faults_are_sorted_with_defaults_filled_in():
@@ -55,6 +55,8 @@ def test_faults_are_sorted_with_defaults_filled_in():
     ({"topple": [{"t": 1, "x": 0, "side": 0.5}]}, "must be 1 (to the left of travel) or -1"),
     ({"kill_detector": [[1]]}, "'faults.kill_detector' must be a list of times"),
     ({"kill_detector": [-3]}, ">= 0"),
+    ({"kill_movement": [True]}, "'faults.kill_movement' must be a list of times"),
+    ({"kill_controller": [float("inf")]}, "'faults.kill_controller': times must be finite"),
 ])
 def test_bad_faults_say_what_is_wrong(faults, fragment):
     with pytest.raises(ScenarioError) as e:
@@ -76,5 +78,12 @@ def test_the_faults_scenario_has_every_fault_and_the_simulator_accepts_them():
     kinds = {k for k, _, _, _ in fault_requests(s)}
     assert kinds == {"camera_dropout", "camera_latency", "gripper_slow", "lighting", "nudge", "topple"}
     assert detector_kills(s)
+    assert {node for _, node, _ in node_kills(s)} == {"/object_detect", "/movement", "/controller"}
     for kind, t, duration, params in fault_requests(s):
         make_fault(kind, t, duration, params)   # what sim/inject_fault checks
+
+
+def test_node_kills_are_sorted_and_only_the_pick_crashes_wait_for_a_pick():
+    s = validate({"faults": {"kill_detector": [50], "kill_movement": [70, 20], "kill_controller": [30]}})
+    assert node_kills(s) == [(20.0, "/movement", True), (30.0, "/controller", True), (50.0, "/object_detect", False),
+                             (70.0, "/movement", True)]

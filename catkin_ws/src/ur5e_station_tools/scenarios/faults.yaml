@@ -16,4 +16,6 @@ faults:
   lighting: [{t: 150, duration: 60, ambient: 0.40, diffuse: 0.35, direction: [-0.3, 0.4, 1.0]}]
   nudge: [{t: 90, x: -0.30, dy: 0.03}, {t: 200, x: 0.0, dy: -0.03}, {t: 320, x: -0.30, dy: 0.04}]
   kill_detector: [110, 280]                                    # the lip detector crashes and respawns
+  kill_movement: [70, 230]                                     # the movement server crashes during a pick or place
+  kill_controller: [160, 390]                                  # the controller crashes during a pick or place
   topple: [{t: 175, x: -0.50}, {t: 365, x: -0.50, side: -1}]   # bottles knocked over upstream of the camera

@@ -147,6 +147,7 @@ class Perception:
         self.cam_height = math.nan      # m, the camera's centre above the lip plane in the last frame
         self.gone: List[Track] = []     # confirmed tracks the last update dropped (they passed)
         self._confirmed = {}
+        self._off_plane = {}            # off_plane's answers for this frame (the tracks, the marker, the pick)
 
     def update(self, stamp: float, pixels: np.ndarray, T_base_cam: np.ndarray) -> List[Track]:
         before = None
@@ -158,6 +159,7 @@ class Perception:
             self._tracks_agree = False
             before = {t.id: (np.array(t.last_measurement.position, float), t.last_seen) for t in self.confirmed()}
         self.cam_height = float(T_base_cam[2, 3]) - self.lip_z
+        self._off_plane = {}
         rec = self.camera.reconstruct(np.asarray(pixels, float).reshape(-1, 2), T_base_cam, self.lip_z)
         self.tracks = self.tracker.update(stamp, rec.valid_points(), self.camera.view_checker(T_base_cam))
         if before:
@@ -259,7 +261,16 @@ class Perception:
         camera's height above the plane (exactly, for any tilt of a still camera). The track's own
         speed over its last `points` detections (at least `min_points` over `min_span` s) against
         the belt's estimate gives dz; beyond `max_dz` either way it is not a standing bottle's lip.
-        Needs the belt moving (`min_speed`): on a still belt nothing is told."""
+        Needs the belt moving (`min_speed`): on a still belt nothing is told. Computed once per
+        track and frame (the published tracks, the planner and the chooser all ask)."""
+        key = (track.id, track.last_seen, max_dz, min_speed, points, min_points, min_span)
+        cache = self._off_plane
+        if key not in cache:
+            cache[key] = self._off_plane_reason(track, max_dz, min_speed, points, min_points, min_span)
+        return cache[key]
+
+    def _off_plane_reason(self, track: Track, max_dz: float, min_speed: float, points: int, min_points: int,
+                          min_span: float) -> Optional[str]:
         b = self.belt
         H = self.cam_height
         if b is None or not b.valid or not math.isfinite(H) or H <= 0.05 or b.speed < min_speed:

@@ -230,6 +230,8 @@ class ControllerNode:
         # every attempt and every bottle that passed, on disk as it happens (survives a crash)
         self.log = PickLog(os.path.expanduser(p("pick_log", "~/.ros/ur5e_station/pick_log.csv", str)))
         self._log_error = None  # the first row says it if the log cannot be written (_log)
+        self._movement_restarted = False  # the movement server restarted: place what it holds first (_turn)
+        self._drift_shown = None          # the drift monitor's words last put on ~status
         self._log("start", rospy.get_time(), reason=f"controller started ({self.mode} mode, strategy {self.strategy})")
         self.pub_tracks = rospy.Publisher("~tracks", TrackedBottleArray, queue_size=5)
         self.pub_belt = rospy.Publisher("~belt_velocity", BeltVelocity, queue_size=5)
@@ -427,7 +429,7 @@ class ControllerNode:
                 why = self.drift.update(stamp, rec.valid_points(), b.velocity if b is not None else None,
                                         self.perception.ready, straight=straight)
         drift_text = self.drift_text()
-        if drift_text != getattr(self, "_drift_shown", None):
+        if drift_text != self._drift_shown:
             self._drift_shown = drift_text
             self._publish_status()
         if self.drift_on and why and self._check_due is None:
@@ -635,7 +637,7 @@ class ControllerNode:
 
     def _turn(self):
         """One turn of the pick cycle: decide (cycle.py), then carry the step out."""
-        if getattr(self, "_movement_restarted", False):
+        if self._movement_restarted:
             # a goal sent before this client's goal topic has connected to the new server is lost
             if not self.move.wait_for_server(rospy.Duration(2.0)):
                 self.message = "the movement server restarted: waiting for its goal topic to connect"
@@ -936,8 +938,8 @@ class ControllerNode:
             (x, y, z), when = map(float, seen[0]), float(seen[1])
             e.predicted, e.predicted_time = Point(x, y, z), when
             row.update(pred_x=x, pred_y=y, pred_z=z, predicted_time=when)
+        self._log(kind, e.header.stamp.to_sec(), **row)  # logged first: a published event is a kept row
         self.pub_events.publish(e)
-        self._log(kind, e.header.stamp.to_sec(), **row)
 
     @staticmethod
     def _cause(res) -> str:

@@ -222,6 +222,25 @@ def read_log(path: str):
         return _read_lines(f, path)
 
 
+def unlogged(events: Iterable, rows: List[Dict]) -> List:
+    """The acknowledged rows a log lost: every event (kind, attempt, track_id, stamp) the
+    controller announced on ~pick_events (it logs a row before it publishes its event) that no
+    row of `rows` matches (same kind, attempt, track and stamp to the microsecond)."""
+    key = lambda k, a, t, s: (k, a, t, round(float(s), 6))  # noqa: E731
+    have = {}
+    for r in rows:
+        k = key(r["kind"], r["attempt"], r["track_id"], r["stamp"])
+        have[k] = have.get(k, 0) + 1
+    lost = []
+    for e in events:
+        k = key(*e)
+        if have.get(k, 0) > 0:
+            have[k] -= 1
+        else:
+            lost.append(tuple(e))
+    return lost
+
+
 def read(path: str) -> List[Dict]:
     """The rows of a pick log (read_log without the count of skipped lines)."""
     return read_log(path)[0]

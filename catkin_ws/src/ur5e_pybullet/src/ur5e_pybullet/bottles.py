@@ -62,7 +62,16 @@ def lip_offset(urdf: str) -> Tuple[float, float, float]:
     return tuple(float(v) for v in T[:3, 3])
 
 
+def tilt(q) -> float:
+    """Radians between a body's z axis and the world's vertical, for its orientation quaternion
+    q = (x, y, z, w) (PyBullet's order): the z component of the rotated z axis is 1 - 2 (x^2 + y^2)."""
+    x, y, z, w = q
+    n = x * x + y * y + z * z + w * w
+    return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y) / n)))
+
+
 @dataclass
+
 class BinRegion:
     """Inside of the drop-off bin: floor centre (3,) in the world, inner half sizes, wall height."""
 
@@ -286,8 +295,7 @@ class BottleRegistry:
         if attached_body is not None and b.body == attached_body:
             return GRASPED
         p, q = b.last_pose
-        up = np.array(self.pb.getMatrixFromQuaternion(q)).reshape(3, 3)[:, 2]
-        tilted = math.acos(max(-1.0, min(1.0, up[2]))) > self.UPRIGHT_TILT
+        tilted = tilt(q) > self.UPRIGHT_TILT
         if self.bin.contains(p):
             return IN_BIN
         s, lat = self.belt.locate(p)

@@ -59,7 +59,7 @@ from typing import Any, Dict, Iterable, List, Optional, Tuple
 import numpy as np
 import yaml
 
-from .bottles import ON_BELT
+from .bottles import ON_BELT, tilt
 from .camera import Lighting
 from .errors import SimError
 
@@ -554,8 +554,7 @@ class FaultInjector:
         sim, b = self.sim, p.bottle
         pb, cid = sim.bottles.pb, sim.client
         com, q = pb.getBasePositionAndOrientation(b.body, physicsClientId=cid)
-        up = np.array(pb.getMatrixFromQuaternion(q)).reshape(3, 3)[:, 2]
-        if math.degrees(math.acos(max(-1.0, min(1.0, float(up[2]))))) >= self.TOPPLE_TILT_DEG:
+        if math.degrees(tilt(q)) >= self.TOPPLE_TILT_DEG:
             p.done = True
             self.log.append((t, f"fault topple: {b.name} (id {b.id}) tipped {self.TOPPLE_TILT_DEG:g} degrees; "
                                 "it falls by itself"))

@@ -30,6 +30,9 @@
       topple: []             # [{t, x, side: 1}]: the bottle nearest world x knocked over (side 1: to the
                              # left of travel, -1: to the right)
       kill_detector: []      # [t, ...]: the lip detector crashes (SIGKILL) and respawns
+      kill_movement: []      # [t, ...]: the movement server crashes (SIGKILL) and respawns, at the
+                             # first moment from t on that a pick or place runs (at t + 60 s anyway)
+      kill_controller: []    # [t, ...]: the same for the controller (the main node)
       protective_stop: []    # [{t}] (driver real): the robot protective-stops
       program_stop: []       # [{t}] (driver real): the robot program (External Control) stops
       speed_slider: []       # [{t, duration, fraction}] (driver real): the pendant's speed slider
@@ -68,7 +71,7 @@ DEFAULTS: Dict[str, Any] = {
              "follow_correction": False, "resume_after_stop": None},
     "faults": {"camera_dropout": [], "camera_latency": [], "gripper_slow": [], "lighting": [], "nudge": [],
                "kill_detector": [], "protective_stop": [], "program_stop": [], "speed_slider": [], "camera_bump": [],
-               "topple": []},
+               "topple": [], "kill_movement": [], "kill_controller": []},
     "calibration": {"check_at_start": False, "check_every_s": 0.0, "check_every_picks": 0, "recalibrate": False,
                     "drift_monitor": True},
 }
@@ -274,12 +277,13 @@ def _fault_entry(kind: str, e: Any, where: str) -> dict:
 
 def _faults(f: dict) -> None:
     """Check the faults section in place: entries sorted by t, defaults filled in."""
-    kills = f["kill_detector"]
-    if not isinstance(kills, list) or any(isinstance(t, bool) or not isinstance(t, (int, float)) for t in kills):
-        raise ScenarioError(f"'faults.kill_detector' must be a list of times (s), got {kills!r}")
-    if any(not (math.isfinite(t) and t >= 0) for t in kills):
-        raise ScenarioError("'faults.kill_detector': times must be finite and >= 0")
-    f["kill_detector"] = sorted(float(t) for t in kills)
+    for key in KILLS:
+        kills = f[key]
+        if not isinstance(kills, list) or any(isinstance(t, bool) or not isinstance(t, (int, float)) for t in kills):
+            raise ScenarioError(f"'faults.{key}' must be a list of times (s), got {kills!r}")
+        if any(not (math.isfinite(t) and t >= 0) for t in kills):
+            raise ScenarioError(f"'faults.{key}': times must be finite and >= 0")
+        f[key] = sorted(float(t) for t in kills)
     for kind in FAULT_PARAMS:
         entries = f[kind]
         if not isinstance(entries, list):
@@ -365,3 +369,17 @@ def fault_requests(s: dict) -> List[Tuple[str, float, float, dict]]:
 def detector_kills(s: dict) -> List[float]:
     """Times (s after the run starts) at which the runner kills the lip detector."""
     return list(s["faults"]["kill_detector"])
+
+
+# the node crashes the runner makes: scenario key -> (node, wait for a running pick or place)
+KILLS = {"kill_detector": ("/object_detect", False), "kill_movement": ("/movement", True),
+         "kill_controller": ("/controller", True)}
+BUSY_WAIT_S = 60.0  # a busy kill waits at most this long after its t for a pick or place
+
+
+def node_kills(s: dict) -> List[Tuple[float, str, bool]]:
+    """Every node crash of the scenario as (t, node, busy), sorted by t: the runner kills `node`
+    (SIGKILL; roslaunch respawns it) at t s after the run starts, or, when `busy`, at the first
+    moment from t on that the controller says a pick or place runs (at t + BUSY_WAIT_S anyway)."""
+    return sorted(((t, node, busy) for key, (node, busy) in KILLS.items() for t in s["faults"][key]),
+                  key=lambda k: k[0])
