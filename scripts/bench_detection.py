@@ -9,6 +9,9 @@ degrees. It is generated (seeded) if the data set is missing.
   latency_ms_p50/p99             per 640x480 frame, pre-processing and NMS included, 1 thread
 Top-level keys are the default backend's (onnx, both stages); every backend's are under
 "backends", and "onnx_one_stage" is the first stage alone (refiner none), for comparison.
+"by_renderer": the default backend's ap50 and centre errors on the images each renderer drew
+(meta's `renderer`: tiny, TinyRenderer; egl, OpenGL through PyBullet's eglRenderer plugin), for a
+set made with `scripts/make_dataset --renderer mix` (`--renderer` here makes a missing set so).
 """
 import argparse
 import glob
@@ -23,17 +26,17 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
 
-def _test_set(root: str, n: int, seed: int):
+def _test_set(root: str, n: int, seed: int, renderer: str = "tiny"):
     from ur5e_controller.detection.labels import read_yolo
 
     files = sorted(glob.glob(os.path.join(root, "images", "test", "*.jpg")))
     if len(files) < n:
         subprocess.run([sys.executable, os.path.join(HERE, "make_dataset"), "--out", root, "--train", "0", "--val", "0",
-                        "--test", str(n), "--seed", str(seed)], check=True)
+                        "--test", str(n), "--seed", str(seed), "--renderer", renderer], check=True)
         files = sorted(glob.glob(os.path.join(root, "images", "test", "*.jpg")))
     import cv2
 
-    imgs, boxes, centres, ignore = [], [], [], []
+    imgs, boxes, centres, ignore, renderers = [], [], [], [], []
     for f in files[:n]:
         name = os.path.splitext(os.path.basename(f))[0]
         bgr = cv2.imread(f)
@@ -44,10 +47,12 @@ def _test_set(root: str, n: int, seed: int):
             m = json.load(fh)
         centres.append(np.array([[c["u"], c["v"]] for c in m["centres"]], float).reshape(-1, 2))
         ignore.append(np.array(m.get("ignore", []), float).reshape(-1, 4))
-    return imgs, boxes, centres, ignore
+        renderers.append(m.get("renderer", "tiny"))  # sets from before the EGL renderer: TinyRenderer's
+    return imgs, boxes, centres, ignore, renderers
 
 
-def run_backend(name: str, imgs, boxes, centres, ignore, threads: int = 1, refiner: str = "default") -> dict:
+def run_backend(name: str, imgs, boxes, centres, ignore, threads: int = 1, refiner: str = "default",
+                renderers=None) -> dict:
     from ur5e_station_tools.detector.metrics import evaluate
     from ur5e_station_tools.detector.torch_backend import make_detector  # onnx (the runtime's) and torch
 
@@ -61,7 +66,17 @@ def run_backend(name: str, imgs, boxes, centres, ignore, threads: int = 1, refin
     m = evaluate(dets, boxes, centres, score_threshold=0.3, ignore=ignore)
     m["latency_ms_p50"] = 1000 * float(np.percentile(lat, 50))
     m["latency_ms_p99"] = 1000 * float(np.percentile(lat, 99))
-    return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in m.items()}
+    out = {k: (round(v, 4) if isinstance(v, float) else v) for k, v in m.items()}
+    if renderers is not None:
+        out["by_renderer"] = {}
+        for r in sorted(set(renderers)):
+            idx = [i for i, x in enumerate(renderers) if x == r]
+            mr = evaluate([dets[i] for i in idx], [boxes[i] for i in idx], [centres[i] for i in idx],
+                          score_threshold=0.3, ignore=[ignore[i] for i in idx])
+            out["by_renderer"][r] = {k: round(float(mr[k]), 4) for k in ("ap50", "center_error_px_p50",
+                                                                          "center_error_px_p95")}
+            out["by_renderer"][r]["images"] = len(idx)
+    return out
 
 
 def main(argv):
@@ -71,11 +86,13 @@ def main(argv):
     ap.add_argument("--images", type=int, default=400)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--backends", nargs="+", default=["onnx", "torch"])
+    ap.add_argument("--renderer", choices=("tiny", "egl", "mix"), default="tiny",
+                    help="what draws a test set that has to be made (scripts/make_dataset --renderer)")
     a = ap.parse_args(argv)
     sys.path.insert(0, HERE)
     from stationlib import progress
 
-    imgs, boxes, centres, ignore = _test_set(a.data, a.images, a.seed)
+    imgs, boxes, centres, ignore, renderers = _test_set(a.data, a.images, a.seed, a.renderer)
     progress(f"bench detection: {len(imgs)} held-out images, {sum(len(b) for b in boxes)} lips")
     out = {"backends": {}}
     backends = list(a.backends)
@@ -87,7 +104,8 @@ def main(argv):
     if "onnx" in backends:
         runs.append(("onnx_one_stage", "onnx", "none"))
     for key, b, refiner in runs:
-        r = run_backend(b, imgs, boxes, centres, ignore, refiner=refiner)
+        r = run_backend(b, imgs, boxes, centres, ignore, refiner=refiner,
+                        renderers=renderers if key == "onnx" or (key == b and "onnx" not in backends) else None)
         progress(f"  {key}: {json.dumps(r)}")
         out["backends"][key] = r
     main_b = "onnx" if "onnx" in out["backends"] else backends[0]  # both stages

@@ -99,3 +99,28 @@ def test_the_test_split_is_drawn_with_the_conditions_given(tmp_path, station_urd
         assert all(TEST.ambient[0] <= a <= TEST.ambient[1] for a in amb), f"{name}: the ambient share must stay held out: {amb}"
     assert all(15.0 <= e <= 35.0 for e in els["held_out"]), els
     assert all(e <= 15.0 or e >= 35.0 for e in els["elevation"]), els
+
+
+def test_a_mixed_set_alternates_the_renderers_on_the_same_labels(tmp_path, station_urdf):
+    """--renderer mix: every other image drawn by EGL; an EGL image of a scene labels its lips
+    where TinyRenderer's image of the same scene (same seed) does, and looks different."""
+    from ur5e_pybullet.camera import egl_probe
+
+    if egl_probe():
+        pytest.skip(f"EGL does not draw here: {egl_probe()}")
+    tiny = DatasetGenerator(station_urdf, find_package, width=160, height=120, seed=5, workdir=str(tmp_path / "t"))
+    egl = DatasetGenerator(station_urdf, find_package, width=160, height=120, seed=5, workdir=str(tmp_path / "e"),
+                           renderer="egl")
+    try:
+        assert (tiny.renderer, egl.renderer) == ("tiny", "egl")
+        a, la, ma = tiny.sample(TRAIN)
+        b, lb, mb = egl.sample(TRAIN)
+        assert (ma["renderer"], mb["renderer"]) == ("tiny", "egl")
+        assert [x.center for x in la] == [x.center for x in lb], "the same seed draws the same scene"
+        assert np.abs(a.astype(float) - b.astype(float)).mean() > 1.0, "two renderers, two looks"
+        tiny.write(str(tmp_path / "mix"), {"train": 4}, mix_with=egl)
+    finally:
+        tiny.close()
+        egl.close()
+    metas = [json.load(open(p)) for p in sorted((tmp_path / "mix" / "meta" / "train").glob("*.json"))]
+    assert [m["renderer"] for m in metas] == ["tiny", "egl", "tiny", "egl"]

@@ -9,6 +9,7 @@ marker_rate: 10.0           # Hz (sim time), only while rviz listens
 stats_period: 10.0          # s (wall) between the simulator's log lines on its speed
 render_process: true        # render the camera in separate processes (the other core)
 render_workers: 2           # render processes; frames go to them in turn
+renderer: tiny              # tiny (TinyRenderer) or egl (OpenGL via PyBullet's eglRenderer plugin)
 # start-up joint positions: the observation pose, camera ~0.30 m above the bottle lips over the
 # belt's centre line, looking straight down, fingers closing across the belt
 initial_joints: [1.6040, -1.4548, 1.0207, -1.1367, -1.5708, -1.5376]

@@ -18,6 +18,7 @@
   <arg name="real_time_factor" default="1.0" doc="target sim/wall speed; 0 runs as fast as the machine allows"/>
   <arg name="physics_hz" default="240" doc="fixed physics step rate (Hz)"/>
   <arg name="render_process" default="true" doc="render camera frames in separate processes (on the other CPU core)"/>
+  <arg name="renderer" default="tiny" doc="what draws the camera frames: tiny (PyBullet's TinyRenderer) or egl (OpenGL through PyBullet's eglRenderer plugin, Mesa's llvmpipe without a GPU: about 2.4 times less CPU; falls back to tiny where EGL does not draw; lighting faults beyond the light's direction drawn by tiny)"/>
   <arg name="seed" default="1" doc="random seed of the spawner and the camera noise"/>
   <arg name="driver" default="real" doc="driver profile of the simulator and the controller side: real (the contracts of ur_robot_driver and robotiq_2f_gripper_action_server: config/driver_real.yaml, docs/simulation.md 'Driver profiles') or legacy (the simulator's older interfaces: gripper_controller/gripper_cmd, finger joints on joint_states, no robot state)"/>
   <!-- belt -->
@@ -89,6 +90,7 @@
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
     <param name="physics_hz" value="$(arg physics_hz)"/>
     <param name="render_process" value="$(arg render_process)"/>
+    <param name="renderer" value="$(arg renderer)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="belt/shape" value="$(arg belt_shape)"/>
     <param name="belt/length" value="$(arg belt_length)"/>

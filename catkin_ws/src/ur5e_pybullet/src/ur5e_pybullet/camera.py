@@ -1,10 +1,12 @@
 """The simulated wrist camera: intrinsics, lens distortion, sensor noise, rendering (ROS-free).
 
-The camera renders a pinhole image with PyBullet's CPU renderer from the *true* pose of the
-optical frame, with the *true* intrinsics (both simulator parameters that calibration has to
-find), then applies the true lens distortion (OpenCV's plumb_bob model: k1, k2, p1, p2, k3) by
-resampling and adds Gaussian sensor noise. For a barrel-distorted lens the pinhole image is
-rendered on a canvas large enough to cover what the distorted image sees.
+The camera renders a pinhole image with one of PyBullet's renderers (`renderer`: "tiny", its
+CPU TinyRenderer; or "egl", OpenGL through its eglRenderer plugin, on Mesa's llvmpipe where there
+is no GPU; :func:`load_egl`) from the *true* pose of the optical frame, with the *true*
+intrinsics (both simulator parameters that calibration has to find), then applies the true lens
+distortion (OpenCV's plumb_bob model: k1, k2, p1, p2, k3) by resampling and adds Gaussian sensor
+noise. For a barrel-distorted lens the pinhole image is rendered on a canvas large enough to cover
+what the distorted image sees.
 
 Pixel convention: OpenCV's, pixel centres at integer coordinates, (0, 0) the centre of the
 top-left pixel; optical frame z forward, x right, y down (REP-103).
@@ -129,15 +131,93 @@ def _quat_to_matrix(q):
     ]
 
 
+RENDERERS = ("tiny", "egl")
+
+
+_EGL_PROBE: Optional[tuple] = None   # (why not, or None) once a child process has tried
+
+
+def egl_probe(timeout: float = 60.0) -> Optional[str]:
+    """None when the EGL renderer draws on this machine, else why not: tried once per process in
+    a child process, because PyBullet's plugin ends the whole process (exit) when EGL fails."""
+    global _EGL_PROBE
+    if _EGL_PROBE is None:
+        import subprocess
+        import sys
+
+        code = ("import pybullet as pb\nfrom ur5e_pybullet.camera import load_egl\n"
+                "r = load_egl(pb, pb.connect(pb.DIRECT), probe=False)\nprint('EGL-OK' if r is None else 'EGL-NO ' + r)")
+        try:
+            out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout)
+            lines = [ln for ln in out.stdout.splitlines() if ln.startswith("EGL-")]
+            if lines and lines[-1] == "EGL-OK":
+                why = None
+            elif lines:
+                why = lines[-1][len("EGL-NO "):]
+            else:
+                tail = " ".join((out.stdout + out.stderr).split()[-12:])
+                why = f"the EGL plugin ended its process (exit code {out.returncode}): {tail}"
+        except (OSError, subprocess.TimeoutExpired) as e:
+            why = f"the EGL probe did not run: {e}"
+        _EGL_PROBE = (why,)
+    return _EGL_PROBE[0]
+
+
+def load_egl(pb, client, probe: bool = True) -> Optional[str]:
+    """Load PyBullet's eglRenderer plugin into `client`; None when it renders, else why not.
+
+    It must be loaded right after connecting, before any body is created (a plugin loaded later
+    renders nothing). Where EGL cannot start, the plugin ends the process, so by default
+    :func:`egl_probe` tries it in a child process first (`probe=False` skips that: for a process
+    whose parent handles its death, as the render processes). A probe image (a sphere in front
+    of a camera, then removed) checks that it draws; on failure the caller falls back to
+    TinyRenderer with the reason. Mesa's llvmpipe renders on as many threads as there are cores
+    unless LP_NUM_THREADS says otherwise (the render processes set 1: each has its core)."""
+    import importlib.util
+
+    if probe:
+        why = egl_probe()
+        if why:
+            return why
+
+    spec = importlib.util.find_spec("eglRenderer")
+    if spec is None or not spec.origin:
+        return "PyBullet's eglRenderer module is not installed"
+    try:
+        plugin = pb.loadPlugin(spec.origin, "_eglRendererPlugin", physicsClientId=client)
+    except Exception as e:  # pybullet.error
+        return f"loading the eglRenderer plugin failed: {e}"
+    if plugin < 0:
+        return "loading the eglRenderer plugin failed (no EGL display?)"
+    vis = pb.createVisualShape(pb.GEOM_SPHERE, radius=0.05, rgbaColor=[1, 0, 0, 1], physicsClientId=client)
+    body = pb.createMultiBody(0, -1, vis, basePosition=[0, 0, -100.5], physicsClientId=client)
+    view = pb.computeViewMatrix([0, 0, -100], [0, 0, -101], [0, 1, 0], physicsClientId=client)
+    proj = pb.computeProjectionMatrixFOV(60, 1.0, 0.01, 10, physicsClientId=client)
+    _, _, rgba, _, _ = pb.getCameraImage(16, 16, view, proj, renderer=pb.ER_BULLET_HARDWARE_OPENGL,
+                                         flags=pb.ER_NO_SEGMENTATION_MASK, physicsClientId=client)
+    pb.removeBody(body, physicsClientId=client)
+    px = np.asarray(rgba, np.uint8).reshape(16, 16, 4)[8, 8]
+    if not (px[0] > 100 and px[1] < 60):
+        pb.unloadPlugin(plugin, physicsClientId=client)
+        return f"the eglRenderer plugin loaded but draws nothing (centre pixel {px[:3].tolist()})"
+    return None
+
+
 @dataclass
 class Lighting:
-    """Renderer lighting (PyBullet TinyRenderer's directional light)."""
+    """Renderer lighting (PyBullet TinyRenderer's directional light). The EGL renderer takes only
+    `direction`: its ambient, diffuse and specular parts and the colour are its own."""
 
     direction: tuple = (0.3, 0.2, 1.0)
     color: tuple = (1.0, 1.0, 1.0)
     ambient: float = 0.55
     diffuse: float = 0.45
     specular: float = 0.05
+
+    def differs_beyond_direction(self, other: "Lighting") -> bool:
+        """Does `other` change more than the light's direction (what the EGL renderer cannot show)?"""
+        return (tuple(self.color) != tuple(other.color) or self.ambient != other.ambient
+                or self.diffuse != other.diffuse or self.specular != other.specular)
 
 
 class SimCamera:
@@ -149,11 +229,18 @@ class SimCamera:
         noise_sigma: standard deviation of additive Gaussian pixel noise (0-255 scale).
         seed: noise generator seed.
         near, far: clipping planes (m).
+        renderer: "tiny" (TinyRenderer) or "egl" (the client has the eglRenderer plugin loaded:
+            :func:`load_egl`). The two sample pixels half a pixel apart; the projection matrix
+            is built for the one in use, so a point lands where the camera model puts it with either.
     """
 
     def __init__(self, pb, client, true: CameraIntrinsics, noise_sigma: float = 0.0,
-                 seed: int = 0, near: float = 0.02, far: float = 6.0, lighting: Optional[Lighting] = None):
+                 seed: int = 0, near: float = 0.02, far: float = 6.0, lighting: Optional[Lighting] = None,
+                 renderer: str = "tiny"):
+        if renderer not in RENDERERS:
+            raise ValueError(f"unknown renderer {renderer!r} (one of {', '.join(RENDERERS)})")
         self.pb, self.client = pb, client
+        self.renderer = renderer
         self.true = true
         self.noise_sigma = float(noise_sigma)
         self.lighting = lighting or Lighting()
@@ -187,7 +274,10 @@ class SimCamera:
             my = (ideal[..., 1] - vmin).astype(np.float32)
             self.maps = cv2.convertMaps(mx, my, cv2.CV_16SC2)
         W, H = self.canvas
-        self.projection = gl_projection(t.fx, t.fy, t.cx + self.offset[0], t.cy + self.offset[1],
+        # OpenGL samples pixel centres, (2u + 1) / w - 1 and 1 - (2v + 1) / h: half a pixel right
+        # and up of TinyRenderer's sampling (gl_projection)
+        du, dv = (0.5, -0.5) if self.renderer == "egl" else (0.0, 0.0)
+        self.projection = gl_projection(t.fx, t.fy, t.cx + self.offset[0] + du, t.cy + self.offset[1] + dv,
                                         W, H, self.near, self.far)
 
     def render(self, position, quat_xyzw) -> np.ndarray:
@@ -199,7 +289,8 @@ class SimCamera:
             W, H, gl_view(position, quat_xyzw), self.projection,
             lightDirection=list(L.direction), lightColor=list(L.color),
             lightAmbientCoeff=L.ambient, lightDiffuseCoeff=L.diffuse, lightSpecularCoeff=L.specular,
-            shadow=0, renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK,
+            shadow=0, renderer=pb.ER_BULLET_HARDWARE_OPENGL if self.renderer == "egl" else pb.ER_TINY_RENDERER,
+            flags=pb.ER_NO_SEGMENTATION_MASK,
             physicsClientId=self.client,
         )
         img = np.asarray(rgba, np.uint8).reshape(H, W, 4)[:, :, :3]

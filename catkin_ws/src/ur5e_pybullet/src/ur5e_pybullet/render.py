@@ -6,6 +6,12 @@ second process holding a visual mirror of the world: at each frame the physics p
 the state (joint positions, bottle poses, camera pose) captured at the frame's sim time, and the
 mirror renders exactly that state. Physics and rendering then run on separate cores.
 
+The renderer is TinyRenderer (PyBullet's CPU rasteriser) or OpenGL through PyBullet's
+eglRenderer plugin ("egl"; on Mesa's llvmpipe without a GPU, one thread per render process), about
+2.4 times less CPU per 640x480 frame of the station here (docs/experiments/2026-12-24-egl-renderer.md).
+EGL draws with its own lighting terms; a lighting fault that changes more than the light's
+direction is drawn by a TinyRenderer mirror in the same render process.
+
 Either way a frame is *stamped* with the sim time of the state it shows, and the bridge
 publishes it a fixed sim-time latency later (the camera's latency, a parameter): whether the
 image was ready early or the simulator had to wait for it, every node sees the same timing.
@@ -31,12 +37,16 @@ Snapshot = Tuple[Dict[int, float], Dict[int, tuple], tuple]
 
 
 class InProcessRenderer:
-    """Renders with the physics client itself, at submit time."""
+    """Renders with the physics client itself, at submit time (with EGL, the client had the
+    plugin loaded at its start; a lighting fault then shows only its direction)."""
 
-    def __init__(self, camera: SimCamera):
+    def __init__(self, camera: SimCamera, why_not_egl: Optional[str] = None):
         self.camera = camera
         self._done: Dict[int, np.ndarray] = {}
         self.last_render_s = 0.0
+        self.renderer = camera.renderer
+        self.why_not_egl = why_not_egl
+        self.frames_by_renderer: Dict[str, int] = {}
 
     def add_body(self, key, urdf, color):  # the physics world already has it
         pass
@@ -53,6 +63,7 @@ class InProcessRenderer:
         t0 = time.perf_counter()
         self._done[seq] = self.camera.render(*snapshot[2])
         self.last_render_s = time.perf_counter() - t0
+        self.frames_by_renderer[self.renderer] = self.frames_by_renderer.get(self.renderer, 0) + 1
 
     def wait(self, seq: int, timeout: float = 10.0) -> np.ndarray:
         return self._done.pop(seq)
@@ -61,26 +72,79 @@ class InProcessRenderer:
         pass
 
 
+class _Mirror:
+    """A visual copy of the world in its own PyBullet client: the station and the bottles, posed
+    from each frame's snapshot, rendered by one renderer ("tiny" or "egl")."""
+
+    def __init__(self, init: dict, renderer: str):
+        import pybullet as pb
+
+        from ur5e_motion.pybullet_model import LoadedBody
+
+        from .camera import load_egl
+
+        self.pb, self._LoadedBody = pb, LoadedBody
+        self.cid = pb.connect(pb.DIRECT)
+        # before any body; the parent handles this process's death if EGL cannot start (egl_probe)
+        self.why_not_egl = load_egl(pb, self.cid, probe=False) if renderer == "egl" else None
+        self.renderer = "tiny" if self.why_not_egl else renderer
+        self.robot = LoadedBody(self.cid, init["urdf"], fixed_base=True)
+        self.cam = SimCamera(pb, self.cid, init["camera"], noise_sigma=init["noise"], seed=init["seed"],
+                             lighting=init["lighting"], renderer=self.renderer)
+        self.bodies: Dict[int, int] = {}
+        self.models: Dict[int, str] = {}        # body -> its URDF text
+        self.pool: Dict[str, List[int]] = {}    # URDF text -> parked bodies (reused: see bottles.py)
+
+    def add(self, key, urdf, color):
+        pb, cid = self.pb, self.cid
+        if self.pool.get(urdf):
+            b = self.pool[urdf].pop()
+        else:
+            b = self._LoadedBody(cid, urdf, fixed_base=False).id  # as the physics (no merge: bottles.py)
+            self.models[b] = urdf
+        if color is not None:
+            for vs in pb.getVisualShapeData(b, physicsClientId=cid):
+                pb.changeVisualShape(b, vs[1], rgbaColor=list(color), physicsClientId=cid)
+        self.bodies[key] = b
+
+    def remove(self, key):
+        b = self.bodies.pop(key, None)
+        if b is not None:  # parked out of sight, for the next bottle of its model
+            self.pb.resetBasePositionAndOrientation(b, [50.0, 50.0, -50.0], [0, 0, 0, 1], physicsClientId=self.cid)
+            self.pool.setdefault(self.models[b], []).append(b)
+
+    def render(self, snapshot) -> np.ndarray:
+        pb, cid = self.pb, self.cid
+        joints, poses, cam_pose = snapshot
+        for j, q in joints.items():
+            pb.resetJointState(self.robot.id, j, q, physicsClientId=cid)
+        for key, (p, q) in poses.items():
+            b = self.bodies.get(key)
+            if b is not None:
+                pb.resetBasePositionAndOrientation(b, p, q, physicsClientId=cid)
+        return self.cam.render(*cam_pose)
+
+    def close(self):
+        self.pb.disconnect(physicsClientId=self.cid)
+
+
 def _worker(conn, init):
-    """Render process main loop: a mirror of the world's visuals."""
+    """Render process main loop: a mirror of the world's visuals. With the EGL renderer, a
+    lighting that changes more than the light's direction (a lighting fault: EGL draws with its
+    own ambient, diffuse and specular terms) is rendered by a second, TinyRenderer mirror, made
+    when first needed, so the fault shows as the physics process asks."""
     import time
 
-    import pybullet as pb
-
-    from ur5e_motion.pybullet_model import LoadedBody
-
     try:
-        cid = pb.connect(pb.DIRECT)
-        robot = LoadedBody(cid, init["urdf"], fixed_base=True)
-        cam = SimCamera(pb, cid, init["camera"], noise_sigma=init["noise"], seed=init["seed"],
-                        lighting=init["lighting"])
-        bodies: Dict[int, int] = {}
-        models: Dict[int, str] = {}        # body -> its URDF text
-        pool: Dict[str, List[int]] = {}    # URDF text -> parked bodies (reused: see bottles.py)
-        conn.send(("ready", None))
+        main = _Mirror(init, init.get("renderer", "tiny"))
+        conn.send(("ready", {"renderer": main.renderer, "why_not_egl": main.why_not_egl}))
     except Exception:
         conn.send(("error", traceback.format_exc()))
         return
+    base_light = init["lighting"]
+    light = base_light
+    tiny: Optional[_Mirror] = None
+    live: Dict[int, tuple] = {}    # key -> (urdf, color): what a mirror made later must hold
     while True:
         try:
             msg = conn.recv()
@@ -89,39 +153,38 @@ def _worker(conn, init):
         kind = msg[0]
         try:
             if kind == "frame":
-                _, seq, (joints, poses, cam_pose) = msg
+                _, seq, snapshot = msg
                 t0 = time.perf_counter()
-                for j, q in joints.items():
-                    pb.resetJointState(robot.id, j, q, physicsClientId=cid)
-                for key, (p, q) in poses.items():
-                    b = bodies.get(key)
-                    if b is not None:
-                        pb.resetBasePositionAndOrientation(b, p, q, physicsClientId=cid)
-                img = cam.render(*cam_pose)
-                conn.send(("frame", (seq, img, time.perf_counter() - t0)))
+                m = main
+                if main.renderer == "egl" and base_light.differs_beyond_direction(light):
+                    if tiny is None:
+                        tiny = _Mirror(dict(init, lighting=light), "tiny")
+                        for key, (urdf, color) in live.items():
+                            tiny.add(key, urdf, color)
+                    m = tiny
+                m.cam.lighting = light
+                img = m.render(snapshot)
+                conn.send(("frame", (seq, img, time.perf_counter() - t0, m.renderer)))
             elif kind == "add":
                 _, key, urdf, color = msg
-                if pool.get(urdf):
-                    b = pool[urdf].pop()
-                else:
-                    b = LoadedBody(cid, urdf, fixed_base=False).id  # as the physics (no merge: bottles.py)
-                    models[b] = urdf
-                if color is not None:
-                    for vs in pb.getVisualShapeData(b, physicsClientId=cid):
-                        pb.changeVisualShape(b, vs[1], rgbaColor=list(color), physicsClientId=cid)
-                bodies[key] = b
+                live[key] = (urdf, color)
+                for m in (main, tiny):
+                    if m is not None:
+                        m.add(key, urdf, color)
             elif kind == "remove":
-                b = bodies.pop(msg[1], None)
-                if b is not None:  # parked out of sight, for the next bottle of its model
-                    pb.resetBasePositionAndOrientation(b, [50.0, 50.0, -50.0], [0, 0, 0, 1], physicsClientId=cid)
-                    pool.setdefault(models[b], []).append(b)
+                live.pop(msg[1], None)
+                for m in (main, tiny):
+                    if m is not None:
+                        m.remove(msg[1])
             elif kind == "lighting":
-                cam.lighting = msg[1]
+                light = msg[1]
             elif kind == "quit":
                 break
         except Exception:
             conn.send(("error", traceback.format_exc()))
-    pb.disconnect(physicsClientId=cid)
+    for m in (main, tiny):
+        if m is not None:
+            m.close()
 
 
 class _Worker:
@@ -138,17 +201,25 @@ class _Worker:
         ours.setblocking(True)
         theirs.setblocking(True)
         self.conn = Connection(ours.detach())
+        env = os.environ.copy()
+        env.setdefault("LP_NUM_THREADS", "1")  # llvmpipe (EGL): one thread, this process's core
         self.proc = subprocess.Popen([sys.executable, "-m", "ur5e_pybullet.render", str(theirs.fileno())],
-                                     pass_fds=[theirs.fileno()], env=os.environ.copy())
+                                     pass_fds=[theirs.fileno()], env=env)
         theirs.close()
         self.conn.send(init)
         if not self.conn.poll(start_timeout):
             self.close()
             raise SimError("render process did not start")
-        kind, info = self.conn.recv()
+        try:
+            kind, info = self.conn.recv()
+        except EOFError:  # the process ended (PyBullet's EGL plugin exits where EGL cannot start)
+            self.proc.wait(timeout=10.0)
+            self.conn.close()
+            raise SimError(f"render process ended at its start (exit code {self.proc.returncode})") from None
         if kind != "ready":
             self.close()
             raise SimError(f"render process failed to start:\n{info}")
+        self.renderer, self.why_not_egl = info["renderer"], info["why_not_egl"]
 
     def close(self):
         try:
@@ -171,19 +242,42 @@ class ProcessRenderer:
         urdf: the station URDF with package:// URIs already resolved.
         camera, noise, seed, lighting: as :class:`SimCamera`.
         workers: number of render processes.
+        renderer: "tiny" or "egl" (where EGL does not draw, the workers fall back to "tiny":
+            `renderer` says what they use, `why_not_egl` why).
     """
 
     def __init__(self, urdf: str, camera: CameraIntrinsics, noise: float = 0.0, seed: int = 0,
-                 lighting: Optional[Lighting] = None, workers: int = 2, start_timeout: float = 60.0):
+                 lighting: Optional[Lighting] = None, workers: int = 2, start_timeout: float = 60.0,
+                 renderer: str = "tiny"):
         self._workers: List[_Worker] = []
+        why_not = None
         try:
             for k in range(max(1, int(workers))):
                 init = dict(urdf=urdf, camera=camera, noise=noise, seed=seed + 7919 * k,
-                            lighting=lighting or Lighting())
-                self._workers.append(_Worker(init, start_timeout))
+                            lighting=lighting or Lighting(), renderer=renderer)
+                try:
+                    w = _Worker(init, start_timeout)
+                except SimError as e:
+                    if init["renderer"] != "egl":
+                        raise
+                    why_not = f"{e} with the EGL plugin loaded"
+                    renderer = init["renderer"] = "tiny"  # this worker and the next
+                    w = _Worker(init, start_timeout)
+                self._workers.append(w)
         except Exception:
             self.close()
             raise
+        # every worker draws with the same renderer (a fallback applies to all)
+        if renderer == "egl" and any(w.renderer != "egl" for w in self._workers):
+            why_not = next(w.why_not_egl for w in self._workers if w.why_not_egl)
+            for i, w in enumerate(self._workers):
+                if w.renderer == "egl":
+                    w.close()
+                    self._workers[i] = _Worker(dict(urdf=urdf, camera=camera, noise=noise, seed=seed + 7919 * i,
+                                                    lighting=lighting or Lighting(), renderer="tiny"), start_timeout)
+        self.renderer = self._workers[0].renderer
+        self.why_not_egl = why_not or self._workers[0].why_not_egl
+        self.frames_by_renderer: Dict[str, int] = {}  # frames rendered, by the renderer that drew them
         self._done: Dict[int, np.ndarray] = {}
         self._owner: Dict[int, _Worker] = {}
         self.last_render_s = 0.0
@@ -212,9 +306,10 @@ class ProcessRenderer:
         kind, payload = w.conn.recv()
         if kind == "error":
             raise SimError(f"render process error:\n{payload}")
-        seq, img, dt = payload
+        seq, img, dt, renderer = payload
         self._done[seq] = img
         self.last_render_s = dt
+        self.frames_by_renderer[renderer] = self.frames_by_renderer.get(renderer, 0) + 1
         return True
 
     def wait(self, seq: int, timeout: float = 10.0) -> np.ndarray:

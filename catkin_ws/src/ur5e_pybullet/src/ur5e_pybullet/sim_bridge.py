@@ -219,6 +219,7 @@ class SimBridge:
             camera_latency=float(g("camera/latency", 0.05)),
             render_process=bool(g("render_process", True)),
             render_workers=int(g("render_workers", 2)),
+            renderer=str(g("renderer", "tiny")),
             seed=int(g("seed", 0)),
             faults=faults,
         )
@@ -240,6 +241,12 @@ class SimBridge:
                       "" if self.cfg.camera_enabled else " (camera off)")
         for w_ in self.sim.layout_warnings:
             rospy.logwarn("sim: %s", w_)
+        r = self.sim.renderer
+        if r is not None:
+            if r.why_not_egl:
+                rospy.logwarn("sim: the EGL renderer does not work here (%s): frames are drawn by TinyRenderer",
+                              r.why_not_egl)
+            rospy.loginfo("sim: camera frames drawn by %s", {"egl": "OpenGL (EGL)", "tiny": "TinyRenderer"}[r.renderer])
 
         self._calls: "queue.Queue[_Call]" = queue.Queue()
         self._lock = threading.Lock()
@@ -807,6 +814,9 @@ class SimBridge:
             "physics_step_ms": f"{1000 * self._step_s / max(self.sim.steps, 1):.4f}",
             "bottles_live": str(len(self.sim.bottles.live())),
             "render_process": str(self.cfg.render_process),
+            "renderer": self.sim.renderer.renderer if self.sim.renderer is not None else "none",
+            "frames_by_renderer": " ".join(f"{k}:{v}" for k, v in sorted(
+                (self.sim.renderer.frames_by_renderer if self.sim.renderer is not None else {}).items())),
         }
         st = DiagnosticStatus(level=DiagnosticStatus.OK, name="ur5e_sim: simulator",
                               message="running", hardware_id="pybullet")

@@ -19,7 +19,7 @@ from ur5e_motion.pybullet_model import LoadedBody, resolve_package_uris
 from .arm import ArmController, GoalOutcome
 from .belt import BeltDrive
 from .bottles import BinRegion, BottleRegistry
-from .camera import CameraIntrinsics, Lighting, SimCamera
+from .camera import RENDERERS, CameraIntrinsics, Lighting, SimCamera, load_egl
 from .errors import ModelError
 from .faults import Fault, FaultInjector
 from .gripper import GripperSim
@@ -73,6 +73,7 @@ class SimConfig:
     camera_latency: float = 0.05   # sim s from the state a frame shows to its publication
     render_process: bool = True     # render in separate processes (the other core)
     render_workers: int = 2         # render processes, frames in turn
+    renderer: str = "tiny"          # "tiny" (TinyRenderer) or "egl" (OpenGL, PyBullet's eglRenderer plugin)
     lighting: Lighting = field(default_factory=Lighting)
     seed: int = 0
     faults: Sequence[Fault] = ()   # a fault schedule (ur5e_pybullet.faults), sim times
@@ -83,8 +84,12 @@ class Simulation:
 
     def __init__(self, cfg: SimConfig):
         self.cfg = cfg
+        if cfg.renderer not in RENDERERS:
+            raise ModelError(f"unknown renderer {cfg.renderer!r} (one of {', '.join(RENDERERS)})")
         self.client = pb.connect(pb.DIRECT)
         cid = self.client
+        # EGL in this client (rendering here, or images of it: the data set) must come before any body
+        self.why_not_egl = load_egl(pb, cid) if cfg.renderer == "egl" and not cfg.render_process else None
         self.dt = 1.0 / float(cfg.physics_hz)
         self.t = 0.0
         self.steps = 0
@@ -134,10 +139,12 @@ class Simulation:
         if cfg.camera_enabled:
             if cfg.render_process:
                 self.renderer = ProcessRenderer(resolve_package_uris(cfg.urdf, cfg.find_package), cfg.camera,
-                                                cfg.camera_noise, cfg.seed, cfg.lighting, cfg.render_workers)
+                                                cfg.camera_noise, cfg.seed, cfg.lighting, cfg.render_workers,
+                                                renderer=cfg.renderer)
             else:
                 self.renderer = InProcessRenderer(SimCamera(pb, cid, cfg.camera, noise_sigma=cfg.camera_noise,
-                                                            seed=cfg.seed, lighting=cfg.lighting))
+                                                            seed=cfg.seed, lighting=cfg.lighting,
+                                                            renderer=self.image_renderer), self.why_not_egl)
         self.camera_period = 1.0 / cfg.camera_rate if cfg.camera_rate > 0 else math.inf
         self.camera_latency = max(0.0, float(cfg.camera_latency))
         self._next_frame = 0.0
@@ -164,6 +171,12 @@ class Simulation:
         return outcome
 
     # ---------------------------------------------------------------- camera
+    @property
+    def image_renderer(self) -> str:
+        """The renderer that draws this client's images ("egl" once its plugin is loaded here)."""
+        return "egl" if self.cfg.renderer == "egl" and not self.cfg.render_process and self.why_not_egl is None \
+            else "tiny"
+
     def bump_camera(self, xyz, rpy) -> None:
         """The camera knocked on its mount: the true optical frame moved by (xyz m, rpy rad),
         expressed in itself. The calibration is not told; the images show it."""

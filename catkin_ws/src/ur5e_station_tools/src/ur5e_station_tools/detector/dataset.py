@@ -158,10 +158,14 @@ class DatasetGenerator:
     Args:
         urdf: the station URDF; find_package: package resolver.
         width, height: image size. seed: random seed (the whole set is reproducible from it).
+        renderer: "tiny" (TinyRenderer) or "egl" (OpenGL through PyBullet's eglRenderer plugin,
+            as the simulator's `renderer`); where EGL does not draw, ValueError says why. With
+            EGL the light's direction varies as with TinyRenderer, but not its ambient, diffuse
+            and specular shares (EGL's own), which the training's colour augmentation covers.
     """
 
     def __init__(self, urdf: str, find_package, width: int = 640, height: int = 480, seed: int = 0,
-                 workdir: Optional[str] = None):
+                 workdir: Optional[str] = None, renderer: str = "tiny"):
         from model_spawner.bottle import BottleSpec, bottle_urdf
         from ur5e_motion.config import MotionConfig, PlanningLimits, default_paths
         from ur5e_motion.kinematics import UR5eKinematics
@@ -176,7 +180,12 @@ class DatasetGenerator:
         cfg = MotionConfig.from_yaml(P["motion"], P["gripper"])
         self.home = cfg.home_joints
         self.sim = Simulation(SimConfig(urdf=urdf, find_package=find_package, initial_joints=list(self.home),
-                                        camera_enabled=False, render_process=False, belt_speed=0.0))
+                                        camera_enabled=False, render_process=False, belt_speed=0.0,
+                                        renderer=renderer))
+        if self.sim.why_not_egl:
+            self.sim.close()
+            raise ValueError(f"the EGL renderer does not draw here: {self.sim.why_not_egl}")
+        self.renderer = self.sim.image_renderer
         self.cid = self.sim.client
         self.limits = PlanningLimits.from_yaml(P["planning_limits"], P["hardware_limits"])
         # tool0 -> camera_optical_frame (the nominal mount), read off the loaded URDF
@@ -222,7 +231,7 @@ class DatasetGenerator:
                 D = [0.0] * 5
             intr = self._CameraIntrinsics(self.width, self.height, f * r.uniform(0.99, 1.01), f,
                                           (self.width - 1) / 2 + r.uniform(-8, 8), (self.height - 1) / 2 + r.uniform(-8, 8), D)
-            self._cameras[k] = self._SimCamera(pb, self.cid, intr)
+            self._cameras[k] = self._SimCamera(pb, self.cid, intr, renderer=self.renderer)
         return self._cameras[k]
 
     def _set_belt_texture(self):
@@ -359,6 +368,7 @@ class DatasetGenerator:
         meta = {"centres": centres, "ignore": ignore, "camera": {"fx": intr.fx, "fy": intr.fy, "cx": intr.cx, "cy": intr.cy,
                                                "D": intr.D.tolist()},
                 "noise_sigma": camera.noise_sigma, "blur_px": blur, "lighting": asdict(camera.lighting),
+                "renderer": self.renderer,
                 "camera_height": float(np.dot(T_w_cam[:3, 3] - np.r_[0, 0, self.belt.top_z + 0.15], [0, 0, 1])),
                 "tilt_deg": float(math.degrees(math.acos(min(1.0, -T_w_cam[2, 2]))))}
         return img, labels, meta
@@ -388,17 +398,20 @@ class DatasetGenerator:
 
     # ---------------------------------------------------------------- a whole set
     def write(self, root: str, counts: Dict[str, int], progress=None,
-              test: Optional[SplitConditions] = None) -> dict:
+              test: Optional[SplitConditions] = None, mix_with: Optional["DatasetGenerator"] = None) -> dict:
         """Write `counts` images per split into the YOLO layout; returns a summary. The test split
-        is drawn with `test` (default TEST), the others with TRAIN."""
+        is drawn with `test` (default TEST), the others with TRAIN. `mix_with`: another generator
+        (the other renderer) that draws every other image of each split (meta's `renderer` says
+        which drew an image)."""
         summary = {}
+        gens = [self] if mix_with is None else [self, mix_with]
         for split, n in counts.items():
             cond = (test or TEST) if split == "test" else TRAIN
             for sub in ("images", "labels", "meta"):
                 os.makedirs(os.path.join(root, sub, split), exist_ok=True)
             nlab = 0
             for i in range(n):
-                img, labels, meta = self.sample(cond)
+                img, labels, meta = gens[i % len(gens)].sample(cond)
                 name = f"{split}_{i:05d}"
                 cv2.imwrite(os.path.join(root, "images", split, name + ".jpg"), img[..., ::-1],
                             [cv2.IMWRITE_JPEG_QUALITY, 95])
