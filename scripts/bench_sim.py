@@ -8,7 +8,11 @@ warm up, then measures over S seconds of sim time:
   render_ms_p50/99 the renderer's time per frame (the simulator's /diagnostics)
   physics_step_ms  wall time of one physics step (belt, arm, gripper, PyBullet)
 Cases: camera off; camera on at 640x480 and the default rate (render process on, the default);
-the same rendering in the physics process; and 320x240, to show the render cost per pixel.
+the same rendering in the physics process; 320x240, to show the render cost per pixel; and the
+640x480 camera drawn by the EGL renderer (`renderer:=egl`, OpenGL through PyBullet's eglRenderer
+plugin), run right after TinyRenderer's case: *_egl, and render_ms_ratio_tiny_to_egl (the render
+time per frame of TinyRenderer over EGL's, both medians of this run). The cases run one after
+another, so compare the two renderers within one run.
 """
 import argparse
 import json
@@ -52,8 +56,9 @@ def worker(args: dict, seconds: float, warmup: float) -> dict:
             "render_ms_p99": float(diag.get("render_ms_p99", "nan")),
             "physics_step_ms": float(diag.get("physics_step_ms", "nan")),
             "bottles_live": int(diag.get("bottles_live", "0")),
+            "renderer": diag.get("renderer", "?"),
         }
-        progress(f"  {args}: {json.dumps({k: round(v, 3) for k, v in out.items()})}")
+        progress(f"  {args}: {json.dumps({k: round(v, 3) if isinstance(v, float) else v for k, v in out.items()})}")
         return out
 
 
@@ -85,6 +90,8 @@ def main(argv):
     on = run_case({"camera_enabled": True, "camera_width": w, "camera_height": h, "camera_rate": rate}, a.seconds, a.warmup)
     inproc = run_case({"camera_enabled": True, "camera_width": w, "camera_height": h, "camera_rate": rate,
                        "render_process": False}, a.seconds, a.warmup)
+    egl = run_case({"camera_enabled": True, "camera_width": w, "camera_height": h, "camera_rate": rate,
+                    "renderer": "egl"}, a.seconds, a.warmup)
     small = run_case({"camera_enabled": True, "camera_width": 320, "camera_height": 240, "camera_rate": rate,
                       "camera_info_url": "package://wrist_camera_description/config/nominal_640x480.yaml"},
                      a.seconds, a.warmup)
@@ -99,6 +106,12 @@ def main(argv):
         "camera_rate": rate,
         "rtf_camera_on_in_process": round(inproc["rtf"], 3),
         "render_ms_p50_in_process": round(inproc["render_ms_p50"], 2),
+        "rtf_camera_on_egl": round(egl["rtf"], 3),
+        "render_ms_p50_egl": round(egl["render_ms_p50"], 2),
+        "render_ms_p99_egl": round(egl["render_ms_p99"], 2),
+        "renderer_egl": egl["renderer"],             # what drew the EGL case (tiny where EGL does not draw)
+        "render_ms_ratio_tiny_to_egl": round(on["render_ms_p50"] / egl["render_ms_p50"], 3)
+        if egl["render_ms_p50"] > 0 else None,
         "rtf_camera_on_320x240": round(small["rtf"], 3),
         "render_ms_p50_320x240": round(small["render_ms_p50"], 2),
         "physics_step_ms": round(off["physics_step_ms"], 4),

@@ -93,6 +93,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         import tf2_ros
         import yaml
         from cv_bridge import CvBridge
+        from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import TransformStamped
         from sensor_msgs.msg import CameraInfo, Image
         from std_srvs.srv import SetBool, Trigger
@@ -197,6 +198,13 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         rospy.Subscriber("/controller/status", ControllerStatus, lambda m: status.__setitem__(0, m), queue_size=5)
         rospy.Subscriber("/ur5e/camera/image_raw", Image, on_image, queue_size=5, buff_size=2 ** 24)
         rospy.Subscriber("/controller/annotated_image", Image, on_annotated, queue_size=5, buff_size=2 ** 24)
+        sim_diag = {}                    # the simulator's last /diagnostics values
+
+        def on_diag(m):
+            for st_ in m.status:
+                if st_.name.startswith("ur5e_sim"):
+                    sim_diag.update({kv.key: kv.value for kv in st_.values})
+        rospy.Subscriber("/diagnostics", DiagnosticArray, on_diag, queue_size=5)
         checks, mount_truth = [], [None]
         rospy.Subscriber("/controller/calibration_check", CalibrationCheck, lambda m: checks.append(m), queue_size=20)
         rospy.Subscriber("/sim/camera_mount_truth", TransformStamped, lambda m: mount_truth.__setitem__(0, m),
@@ -339,6 +347,11 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
     # an acknowledged row the log lost
     rep["pick_log_rows_lost"] = len(lost_rows)
     rep["pick_log_events_heard"] = len(heard_now)
+    # the simulator's own account: its pacing (how often it fell behind a target real-time factor)
+    # and what drew the camera's frames
+    rep["simulator"] = {k: sim_diag.get(k) for k in ("real_time_factor_target", "fell_behind", "behind_s",
+                                                      "renderer", "frames_by_renderer", "render_ms_p50",
+                                                      "render_ms_p99")}
     rep["node_crashes"] = node_crashes  # the scenario's node kills as the runner made them
     for c in node_crashes:  # recovered: the next bottle placed (the physics' verdict) of a goal sent after it
         placed = [row["result"] - t_start for row in result["picks"]

@@ -94,6 +94,7 @@ from .bottles import STATE_NAMES
 from .camera import CameraIntrinsics, Lighting
 from .errors import SimError, TrajectoryError
 from .faults import DRIVER_KINDS, FaultError, load_schedule, make_fault, params_from_yaml
+from .pacing import Pacer
 from .robotiq import STATUS_RATE, Registers2F85, ServerLogic, ServerParams
 from .simulation import ARM_JOINTS, SimConfig, Simulation
 from .trajectory import PiecewiseTrajectory, start_reference, validate_points
@@ -224,6 +225,7 @@ class SimBridge:
             faults=faults,
         )
         self.rtf_target = float(g("real_time_factor", 1.0))
+        self.pacer = Pacer(self.rtf_target)
         # trajectory goals that would keep the arm's action busy for ever are refused
         self.max_start_delay = float(g("max_start_delay", 60.0))             # s a stamped goal may start ahead
         self.max_trajectory_time = float(g("max_trajectory_duration", 600.0))  # s of time_from_start
@@ -813,6 +815,9 @@ class SimBridge:
             "render_ms_p99": f"{np.percentile(r, 99):.3f}",
             "physics_step_ms": f"{1000 * self._step_s / max(self.sim.steps, 1):.4f}",
             "bottles_live": str(len(self.sim.bottles.live())),
+            "real_time_factor_target": f"{self.rtf_target:g}",
+            "fell_behind": str(self.pacer.falls_behind),     # times the lag passed 0.5 s (then dropped)
+            "behind_s": f"{self.pacer.behind_s:.2f}",        # wall s of lag dropped in all
             "render_process": str(self.cfg.render_process),
             "renderer": self.sim.renderer.renderer if self.sim.renderer is not None else "none",
             "frames_by_renderer": " ".join(f"{k}:{v}" for k, v in sorted(
@@ -830,7 +835,7 @@ class SimBridge:
         sim = self.sim
         next_js = next_gt = next_mk = next_fb = next_diag = next_clock = 0.0
         run_wall0, run_sim0 = time.monotonic(), sim.t
-        wall0, sim0 = time.monotonic(), sim.t
+        self.pacer.reset(sim.t)
         stat_wall, stat_sim, stat_render, stat_frames = time.monotonic(), sim.t, 0.0, 0
         clock = Clock()
         next_scaling = next_rq = 0.0
@@ -892,13 +897,9 @@ class SimBridge:
                 next_mk += self.marker_period
                 if self.pub_markers.get_num_connections() > 0:
                     self._publish_markers()
-            # pacing to the target real-time factor
-            if self.rtf_target > 0:
-                ahead = (sim.t - sim0) / self.rtf_target - (time.monotonic() - wall0)
-                if ahead > 0:
-                    time.sleep(ahead)
-                elif ahead < -0.5:  # cannot keep up: do not try to catch up later
-                    wall0, sim0 = time.monotonic(), sim.t
+            # pacing to the target real-time factor: never ahead of the wall clock; a lag of more
+            # than 0.5 s is dropped, not caught up, and counted (pacing.py)
+            self.pacer.tick(sim.t)
             if sim.t + 1e-9 >= next_diag:
                 next_diag += 1.0
                 self._publish_diagnostics(time.monotonic() - run_wall0, sim.t - run_sim0)
