@@ -16,6 +16,9 @@ place runs), its schedule repeated for the whole run. Prints:
     dropped_outside_bin  bottles once held that ended anywhere but the bin
     success_rate         the report's (placed in the bin / attempts), picks_per_min, attempts
     controller_restarts  from the controller's pick log
+    controller_stops     times the controller stopped for the operator (a robot stop, an aborted
+                         motion); operator_resumes: the runner, as the operator, resumed it
+                         (faults.yaml: 30 s after each stop, pick.resume_after_stop)
     pick_log_rows_lost   pick events heard on ~pick_events whose row is not in the pick log (the
                          controller logs before it publishes: acknowledged rows lost);
                          pick_log_rows_skipped: lines the reader could not parse
@@ -188,11 +191,15 @@ def main(argv):
         "picks_per_min": rep["picks_per_min"],
         "misses_by_cause": rep["misses_by_cause"],
         "controller_restarts": rep["controller_restarts"],
+        "controller_stops": len(rep.get("controller_stops", [])),
+        "operator_resumes": rep.get("operator_resumes", 0),
         "pick_log_rows_lost": rep["pick_log_rows_lost"],
         "pick_log_rows_skipped": rep["pick_log_rows_skipped"],
         "pick_log_events_heard": rep["pick_log_events_heard"],
         "toppled": {k: v for k, v in rep["toppled"].items() if k in ("bottles", "grasped", "attempts")},
         "sim_minutes": a.minutes,
+        "sim_seconds_run": rep["sim_seconds"],    # less than sim_minutes * 60 when the run ended early
+        "aborted": rep["aborted"],                # why it ended early (then scripts/bench saves nothing)
         "real_time_factor": rep["real_time_factor"],
         "report_dir": out,
         "_save_name": "soak",

@@ -211,7 +211,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
                          queue_size=2)
         set_speed = rospy.ServiceProxy("/sim/set_belt_speed", SetBeltSpeed)
         resume_after = s["pick"]["resume_after_stop"]
-        operator = {"stopped_at": None, "resumes": 0}
+        operator = {"stopped_at": None, "resumes": 0, "stops": [], "in_stop": False}
         node_crashes = []                # the scenario's node kills as made (kill_movement, ...)
 
         def resume():
@@ -267,6 +267,10 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
                 set_speed(speed=vc)
                 say(f"  t = {now - t_start:5.1f} s  belt speed set to {vc} m/s (scenario)")
             c = status[0]
+            if c is not None:  # every stop of the controller, with its words (report: controller_stops)
+                if c.state == "stopped" and not operator["in_stop"]:
+                    operator["stops"].append({"t": round(now - t_start, 2), "message": c.message[:200]})
+                operator["in_stop"] = c.state == "stopped"
             if resume_after is not None and c is not None:
                 if c.state == "stopped" and operator["stopped_at"] is None:
                     operator["stopped_at"] = now
@@ -378,6 +382,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
             rep["bump_detected_after_s"] = first["detected_after_s"]
             rep["failed_picks_after_bump"] = first["failed_picks_after_bump"]
         rep["calibration_checks_failed"] = sum(1 for c in calibration["checks"] if not c["ok"])
+    rep["controller_stops"] = operator["stops"]  # when the controller stopped for the operator, and why
     if resume_after is not None:
         rep["operator_resumes"] = operator["resumes"]
     files = {"report": "report.json", "picks": "picks.json", "pick_log": "pick_log.csv", "summary": "summary.md",

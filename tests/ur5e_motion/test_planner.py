@@ -80,3 +80,32 @@ def test_the_checker_sees_self_collisions(planner):
 def test_unreachable_pick_is_refused(planner):
     with pytest.raises(PlanningError, match="out of reach"):
         planner.plan_pick(CFG.home_joints, to_plan([1.5, 0.5, 0.9]))
+
+
+def test_a_motion_from_where_the_arm_is_leaves_out_the_planned_start():
+    """cv.trajectory_msg(from_current=True): the plan's point at time 0 (the joints it was
+    planned from) is left out, so a disturbed arm, 1.4 mm-rad away from them by the time the goal
+    arrives, is not refused (the soak of 2026-12-24: an arm pressed against a bottle could not go
+    home); the simulated arm controller takes the rest from where the arm is."""
+    from ur5e_motion.ros import conversions as cv
+    from ur5e_motion.trajectory import joint_motion
+    from ur5e_pybullet.errors import TrajectoryError
+    from ur5e_pybullet.trajectory import Waypoint, validate_points
+
+    limits = PlanningLimits.from_yaml(P["planning_limits"], P["hardware_limits"])
+    q0 = np.array([1.604, -1.455, 1.021, -1.137, -1.571, -1.538])
+    tr = joint_motion(q0, q0 + 0.3, limits)
+    names = [f"j{i}" for i in range(6)]
+    full, cut = cv.trajectory_msg(tr, names), cv.trajectory_msg(tr, names, from_current=True)
+    assert full.points[0].time_from_start.to_sec() == 0.0 and len(cut.points) == len(full.points) - 1
+    assert [p.time_from_start for p in cut.points] == [p.time_from_start for p in full.points[1:]]
+    arm_now = q0 + 0.0014          # where the pressed arm is when the goal arrives
+    pts = lambda m: [Waypoint(p.time_from_start.to_sec(), np.array(p.positions), np.array(p.velocities))  # noqa: E731
+                     for p in m.points]
+    lo, hi, vmax = np.full(6, -6.28), np.full(6, 6.28), np.full(6, 3.14)
+    with pytest.raises(TrajectoryError, match="not the current position"):
+        validate_points(pts(full), lo, hi, vmax, arm_now, names)
+    validate_points(pts(cut), lo, hi, vmax, arm_now, names)
+    # one point only: nothing to leave out
+    one = joint_motion(q0, q0, limits)
+    assert len(cv.trajectory_msg(one, names, from_current=True).points) == len(one.t)

@@ -8,7 +8,7 @@ belt: {speed: 0.10, shape: straight, radius: 0.6, speed_changes: [[300, 0.13], [
 bottles: {spacing: 0.05, lateral_jitter: 0.02, colors: random}
 camera: {width: 640, height: 480, rate: 15, mount_tilt_deg: 0}
 gripper: {closing_time: 0.85}
-pick: {mode: auto, strategy: wait}
+pick: {mode: auto, strategy: wait, resume_after_stop: 30}   # an operator resumes 30 s after a stop
 faults:
   camera_latency: [{t: 0, latency: 0.05, jitter: 0.02}]       # the whole run: a slower, jittery camera link
   camera_dropout: [{t: 40, duration: 1.0}, {t: 130, duration: 3.0}, {t: 255, duration: 0.5}]

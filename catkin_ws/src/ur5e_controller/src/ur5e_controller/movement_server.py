@@ -621,14 +621,16 @@ class MovementServer:
             m.points.append(Point(*map(float, p)))
         self.pub_path.publish(m)
 
-    def _run(self, traj, gh, what, on_tick=None, start: float = 0.0):
-        """Execute a planned trajectory through the arm's action (from sim time `start` if given);
-        preemptable; aborted with the reason when the robot stops. A dry run shows it and stops."""
+    def _run(self, traj, gh, what, on_tick=None, start: float = 0.0, from_current: bool = False):
+        """Execute a planned trajectory through the arm's action (from sim time `start` if given;
+        `from_current`: from wherever the arm is, cv.trajectory_msg); preemptable; aborted with the
+        reason when the robot stops. A dry run shows it and stops."""
         self._show_path(traj, what)
         if self.dry_run:
             raise Aborted(f"dry run: the {what} was planned ({traj.duration:.2f} s, shown on ~planned_path) and not "
                           "executed", "dry_run")
-        self.arm.send_goal(FollowJointTrajectoryGoal(trajectory=cv.trajectory_msg(traj, self.joint_names, start)))
+        self.arm.send_goal(FollowJointTrajectoryGoal(trajectory=cv.trajectory_msg(traj, self.joint_names, start,
+                                                                                 from_current)))
         with self._robot_lock:
             scaling = max(self.robot.scaling, 0.05)
         span = max(rospy.get_time(), start) - rospy.get_time() + traj.duration / scaling + 10.0
@@ -720,7 +722,7 @@ class MovementServer:
             back = self.planner.plan_lift_and_home(self.settled_joints(), gap=gap)
         except PlanningError:
             back = self.planner.plan_home(self.joints(), gap=gap)
-        self._run(back, gh, "lift and home")
+        self._run(back, gh, "lift and home", from_current=True)
         res.success = bool(held)
         if not held:
             res.cause = "grasp"
@@ -866,7 +868,8 @@ class MovementServer:
             self._feedback(gh, MovementFeedback.GRIPPER_DONE)
             held, gap = True, self.cfg.release_gap
         self._feedback(gh, MovementFeedback.MOVING_HOME)
-        self._run(self.planner.plan_lift_and_home(self.settled_joints(), gap=gap), gh, "lift and home")
+        self._run(self.planner.plan_lift_and_home(self.settled_joints(), gap=gap), gh, "lift and home",
+                  from_current=True)
         res.success = bool(held)
         if not held:
             res.cause = "grasp"
@@ -933,7 +936,10 @@ class MovementServer:
                     self._show_path(tr, what)
                     if self.dry_run:
                         return False, f"dry run: the {what} was planned ({tr.duration:.2f} s) and not executed", dur
-                    self.arm.send_goal_and_wait(FollowJointTrajectoryGoal(trajectory=cv.trajectory_msg(tr, self.joint_names)),
+                    # from where the arm is: after a blocked motion it may be pressed against a
+                    # bottle and never quite at rest (a plan's point 0 would be refused)
+                    self.arm.send_goal_and_wait(FollowJointTrajectoryGoal(
+                        trajectory=cv.trajectory_msg(tr, self.joint_names, from_current=True)),
                                                 rospy.Duration(tr.duration / max(self.robot.scaling, 0.05) + 10.0))
                 except (PlanningError, MotionError, Aborted) as e:
                     return False, str(e), dur

@@ -7,14 +7,22 @@ from trajectory_msgs.msg import JointTrajectory as JointTrajectoryMsg
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 
-def trajectory_msg(traj, joint_names, start: float = 0.0) -> JointTrajectoryMsg:
+def trajectory_msg(traj, joint_names, start: float = 0.0, from_current: bool = False) -> JointTrajectoryMsg:
     """ur5e_motion.trajectory.JointTrajectory -> trajectory_msgs/JointTrajectory (start: the sim
-    time `start` (header stamp; a follow pick is timed to the bottle), 0: on receipt)."""
+    time `start` (header stamp; a follow pick is timed to the bottle), 0: on receipt).
+
+    from_current: leave out the plan's point at time 0 (the joints it was planned from), so the
+    arm controller starts from wherever the arm is when the goal arrives and interpolates to the
+    next point, as a joint_trajectory_controller does with a first point in the future. For a
+    motion away from a disturbed arm (pressed against a bottle, still settling), whose measured
+    joints are out of date by the time the goal arrives: a point 0 at time 0 that is not where
+    the arm is, is refused."""
     msg = JointTrajectoryMsg()
     if start > 0:
         msg.header.stamp = rospy.Time.from_sec(float(start))
     msg.joint_names = list(joint_names)
-    for t, q, qd, qdd in zip(traj.t, traj.q, traj.qd, traj.qdd):
+    skip = 1 if from_current and len(traj.t) > 1 and float(traj.t[0]) <= 0.0 else 0
+    for t, q, qd, qdd in list(zip(traj.t, traj.q, traj.qd, traj.qdd))[skip:]:
         msg.points.append(JointTrajectoryPoint(positions=q.tolist(), velocities=qd.tolist(),
                                                accelerations=qdd.tolist(), time_from_start=rospy.Duration.from_sec(float(t))))
     return msg
