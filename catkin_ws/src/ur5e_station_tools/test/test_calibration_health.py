@@ -11,6 +11,7 @@ import rostest
 import tf2_ros
 from geometry_msgs.msg import TransformStamped
 from scipy.spatial.transform import Rotation
+from std_srvs.srv import SetBool
 from ur5e_station_msgs.msg import BottleEvent, BottleState, CalibrationCheck, ControllerStatus, PickEvent
 from ur5e_station_msgs.srv import InjectFault
 
@@ -68,7 +69,19 @@ class TestCalibrationHealth(unittest.TestCase):
                       "the drift monitor's reference measured")
         self.wait_for(lambda: self.status.state == "idle" and self.status.mode == "auto" and self.truth is not None, 200,
                       "the station idle between picks")
-        n_checks = len(self.checks)
+        # The bump comes while the station waits at the observation pose: manual mode for the moment
+        # of the bump, auto again as soon as the drift monitor raises its alarm. A bump at the very
+        # moment the next pick leaves can go unseen: the lips' jump needs frames at the pose before
+        # and after it, and this bump (a roll of the camera) moves them along the belt, which the
+        # heading and centre-line signals do not see (docs/calibration.md; CI 2026-12-24). What
+        # follows a caught bump is this test's subject: no pick on it, the recalibration by itself.
+        auto = rospy.ServiceProxy("controller/auto", SetBool)
+        self.assertTrue(auto(False).success, "manual mode for the bump")
+        self.wait_for(lambda: self.status.state == "idle" and self.status.mode == "manual", 120,
+                      "the station idle at the observation pose in manual mode")
+        t_pose = rospy.get_time()
+        self.wait_for(lambda: rospy.get_time() - t_pose > 1.0, 5, "a second at the observation pose")
+        n_checks, n_events = len(self.checks), len(self.events)
         t_bump = rospy.get_time()
         r = self.inject(kind="camera_bump", start=0.0, duration=0.0, params_yaml="{rpy_deg: [2.0, 0.0, 0.0]}")
         self.assertTrue(r.success, r.message)
@@ -76,6 +89,9 @@ class TestCalibrationHealth(unittest.TestCase):
         self.wait_for(lambda: self.truth is not truth0, 5, "the simulator's true camera after the bump")
         mm, deg = self.mount_error()
         self.assertGreater(deg, 1.5, "the bump did not move the true camera")
+        self.wait_for(lambda: any(e.event == "note" and e.reason.startswith("drift monitor")
+                                  for e in self.events[n_events:]), 15, "the drift monitor's alarm")
+        self.assertTrue(auto(True).success, "auto mode again after the alarm")
         within = rospy.get_param("~detect_within", 15.0)
         self.wait_for(lambda: any(not c.ok for c in self.checks[n_checks:]), within + 60, "a failed check after the bump")
         failed = next(c for c in self.checks[n_checks:] if not c.ok)
