@@ -251,18 +251,20 @@ class ProcessRenderer:
                  renderer: str = "tiny"):
         self._workers: List[_Worker] = []
         why_not = None
+
+        def start(k: int, r: str) -> _Worker:
+            return _Worker(dict(urdf=urdf, camera=camera, noise=noise, seed=seed + 7919 * k,
+                                lighting=lighting or Lighting(), renderer=r), start_timeout)
         try:
             for k in range(max(1, int(workers))):
-                init = dict(urdf=urdf, camera=camera, noise=noise, seed=seed + 7919 * k,
-                            lighting=lighting or Lighting(), renderer=renderer)
                 try:
-                    w = _Worker(init, start_timeout)
+                    w = start(k, renderer)
                 except SimError as e:
-                    if init["renderer"] != "egl":
+                    if renderer != "egl":
                         raise
                     why_not = f"{e} with the EGL plugin loaded"
-                    renderer = init["renderer"] = "tiny"  # this worker and the next
-                    w = _Worker(init, start_timeout)
+                    renderer = "tiny"  # this worker and the next
+                    w = start(k, renderer)
                 self._workers.append(w)
         except Exception:
             self.close()
@@ -273,8 +275,7 @@ class ProcessRenderer:
             for i, w in enumerate(self._workers):
                 if w.renderer == "egl":
                     w.close()
-                    self._workers[i] = _Worker(dict(urdf=urdf, camera=camera, noise=noise, seed=seed + 7919 * i,
-                                                    lighting=lighting or Lighting(), renderer="tiny"), start_timeout)
+                    self._workers[i] = start(i, "tiny")
         self.renderer = self._workers[0].renderer
         self.why_not_egl = why_not or self._workers[0].why_not_egl
         self.frames_by_renderer: Dict[str, int] = {}  # frames rendered, by the renderer that drew them
