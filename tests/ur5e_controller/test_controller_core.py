@@ -447,6 +447,48 @@ def test_auto_goal_notes_a_refused_goal_as_out_of_reach_in_time(seen, planner):
     assert "reach" in keys, keys
 
 
+def _belt_with_offsets(offsets, spacing=0.05):
+    """Perception after 3 s of a belt at 0.10 m/s whose bottles sit at the given lateral offsets
+    (repeated), 5 cm apart: the soak's spacing."""
+    scene = Scene(speed=SPEED, spacing=spacing, lateral=0.0, y0=-0.5, z=LIP_Z, s_start=-1.0, s_end=1.0, seed=2)
+    scene.lat = np.resize(np.asarray(offsets, float), scene.lat.shape)
+    cam, T = camera(), look_down_pose(0.15, -0.5, LIP_Z + 0.30)
+    per = Perception(cam, tcfg.load(), "base")
+    for t, px, _lab, _n in pixel_frames(scene, cam, T, FPS, 3.0, noise_px=0.3, seed=4):
+        per.update(t, px, T)
+    return per, 3.0 - 1.0 / FPS
+
+
+def test_a_waiting_grasp_is_refused_when_a_neighbour_would_run_into_an_open_finger(planner):
+    """The soak's approach aborts (2026-12-24): a bottle 5 cm ahead of the target, 35 mm to the
+    side of it, passes the grasp point while the open fingers come down, and a finger lands on
+    its lip. Bottles in line pass between the fingers: no refusal; bottles 35 mm apart side to
+    side: every goal whose neighbour crosses the fingers is refused with cause 'blocked', and
+    auto mode's ledger says so."""
+    from ur5e_controller.adapt import PassLedger
+
+    picker = PickPlanner(planner, CLOSING)
+    q = MCFG.home_joints
+    per, now = _belt_with_offsets([0.0])
+    inline = [picker.goal(per, t, now, q) for t in per.confirmed()
+              if t.hits >= 6 and picker.reachable(per.predict(t, now + 2.5).position, q)]
+    assert len(inline) >= 3, "bottles in line are picked"
+    per, now = _belt_with_offsets([0.0175, -0.0175])
+    causes = []
+    for t in per.confirmed():
+        if t.hits < 6 or not picker.reachable(per.predict(t, now + 2.5).position, q):
+            continue
+        with pytest.raises(NoGoal) as e:
+            picker.goal(per, t, now, q)
+        causes.append(e.value.cause)
+        assert "would run into an open finger" in str(e.value), e.value
+    assert len(causes) >= 3 and set(causes) == {"blocked"}, causes
+    led = PassLedger()
+    assert auto_goal(per, picker, now, q, np.random.default_rng(0), done=set(), ledger=led) is None
+    keys = {led.passed(t.id, 0.0, 1.0).key for t in per.confirmed() if t.hits >= 6}
+    assert "blocked" in keys, keys
+
+
 @pytest.fixture(scope="module")
 def mount():
     """The wrist camera's mount for these tests: straight down 0.30 m above the lip plane at the

@@ -8,5 +8,5 @@ float64 predicted_time            # sim time (s) the bottle is predicted there
 float64 horizon                   # s, prediction horizon used
 float64 close_gripper_time        # sim time (s) sent
 bool success
-string cause                      # on failure: prediction, timing, reach, grasp, place, cancelled
+string cause                      # on failure: prediction, timing, reach, blocked, grasp, place, cancelled
 string reason                     # the movement server's or the controller's words

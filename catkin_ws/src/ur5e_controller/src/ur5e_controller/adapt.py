@@ -41,6 +41,7 @@ REASONS = {
     "off_plane": "not on the lip plane (a fallen bottle?)",
     "reach": "not reachable in time from this pose at this speed",
     "no_goal": "no pick goal could be made",
+    "blocked": "another bottle would run into the waiting fingers",
     "not_chosen": "not chosen among the reachable ones",
     "busy": "the arm was busy",
     "manual": "not selected (manual mode)",

@@ -101,7 +101,8 @@ class FollowCorrection:
 
 
 class NoGoal(Exception):
-    """No pick possible for this track now; `cause` is prediction, timing or reach."""
+    """No pick possible for this track now; `cause` is prediction, timing, reach or blocked
+    (another bottle in the open fingers' way)."""
 
     def __init__(self, cause: str, reason: str):
         super().__init__(reason)
@@ -311,7 +312,8 @@ class PickPlanner:
 
     def __init__(self, planner, closing_time: float, stroke: float = 0.085, lip_diameter: float = 0.020,
                  margin: float = 0.35, fixed_horizon: float = 0.0, max_horizon: float = 6.0,
-                 strategy: str = "wait", follow_cfg=None):
+                 strategy: str = "wait", follow_cfg=None, finger_width: float = 0.024,
+                 finger_thickness: float = 0.020, finger_clearance: float = 0.004):
         if strategy not in ("wait", "follow"):
             raise ValueError(f"strategy must be wait or follow, got {strategy!r}")
         self.planner = planner
@@ -320,6 +322,11 @@ class PickPlanner:
         self.closing_time = float(closing_time)
         self.stroke, self.lip_d = float(stroke), float(lip_diameter)
         self.margin, self.fixed_horizon, self.max_horizon = float(margin), float(fixed_horizon), float(max_horizon)
+        # the waiting grasp's open fingers (finger_hit): the finger link's width and its thickness
+        # with the pad (robotiq_2f85.yaml: pad 20 mm wide, 8 mm thick, on a 24 mm x 12 mm link),
+        # and the clearance kept around them
+        self.finger_width, self.finger_thickness = float(finger_width), float(finger_thickness)
+        self.finger_clearance = float(finger_clearance)
         # s; the last pick's, for choosing (before the first: about what a pick from home takes; a
         # follow grasps sooner, and a guess too long would put every fast bottle out of reach)
         self.expected_horizon = self.fixed_horizon if self.fixed_horizon > 0 else (2.2 if strategy == "wait" else 1.2)
@@ -436,9 +443,58 @@ class PickPlanner:
         self.expected_horizon = h
         arrival = now + h  # the lip is at the predicted point, centred between the pads as they touch it
         close = arrival + self.contact_lead  # the end of a full close (the movement server's close_gripper_time)
+        hit = self.finger_hit(perception, track, pos, now + plan.trajectory.phase_end("approach"),
+                              close - self.closing_time)
+        if hit is not None:
+            raise NoGoal("blocked", hit)
         # the arm must be at the grasp pose when the close starts (close - closing_time)
         return PickGoal(track.id, pos, arrival, h, plan.duration,
                         max_duration=h - self.close_lead - 0.02, close_gripper_time=close, method=preds[-1].method)
+
+    def finger_hit(self, perception: Perception, track: Track, lip: np.ndarray, t_low: float,
+                   t_close: float, step: float = 0.04) -> Optional[str]:
+        """Would another bottle run into an open finger of the waiting grasp? The fingers, fully
+        open, come down around `lip` (the target's, planning frame) from t_low (the descent's
+        start, the approach goal sent at once) and stand there until t_close (the close starts).
+        A bottle the belt carries into a finger's footprint (the link and pad, widened by its
+        lip's radius + `finger_clearance`) in that time stops the arm on its way down (the arm
+        controller then aborts the approach: the soak of 2026-12-24) or is pinned or knocked over.
+        Not checked: the close itself (the pads, force-limited, push a neighbour's lip aside) and
+        after it (the held bottle stops the ones behind it). Returns the reason with its figures,
+        or None. Camera-only: the other bottles' tracks and their predictions."""
+        up = np.asarray(self.planner.up, float)
+        c = np.asarray(self.planner.R_tool, float)[:, 0]          # the fingers' closing direction
+        c = c - up * float(c @ up)
+        c /= np.linalg.norm(c)
+        w = np.cross(up, c)                                        # along the pads' width
+        lip = np.asarray(lip, float)
+        times = np.arange(t_low, max(t_close, t_low) + 1e-9, step)
+        half = 0.5 * float(self.planner.cfg.gripper_open_gap)     # the pads' inner faces
+        r = 0.5 * self.lip_d + self.finger_clearance
+        lo, hi, along = half - r, half + self.finger_thickness + r, 0.5 * self.finger_width + r
+        for other in perception.confirmed():
+            if other.id == track.id:
+                continue
+            a, b = perception.predict(other, times[0]), perception.predict(other, times[-1])
+            if not (a.ok and b.ok):
+                continue
+            pa, pb = np.asarray(a.position, float) - lip, np.asarray(b.position, float) - lip
+            seg = pb - pa  # quick test: does the straight line between the ends come near the fingers?
+            s = float(np.clip(-(pa @ seg) / max(float(seg @ seg), 1e-12), 0.0, 1.0))
+            near = pa + s * seg
+            if np.linalg.norm(near - up * float(near @ up)) > hi + 0.05:
+                continue
+            for t in times:
+                p = perception.predict(other, t)
+                if not p.ok:
+                    continue
+                d = np.asarray(p.position, float) - lip
+                u, v = abs(float(d @ c)), abs(float(d @ w))
+                if v < along and lo < u < hi:
+                    return (f"bottle {other.id} would run into an open finger {t_close - t:.2f} s before the close "
+                            f"starts ({u * 1000:.0f} mm across the fingers from the target's lip, {v * 1000:.0f} mm "
+                            f"along; the pads' inner faces at {half * 1000:.1f} mm)")
+        return None
 
     def feasible(self, q_now, lip: np.ndarray, velocity: np.ndarray) -> bool:
         """Could a pick be planned now, from q_now, of a lip at `lip` now moving at the constant
@@ -576,5 +632,6 @@ def auto_goal(perception: Perception, picker: PickPlanner, now: float, q_now, rn
             if refused is not None:
                 refused[t.id] = str(e)
             if ledger is not None:
-                ledger.note(t.id, reason("reach" if e.cause in ("reach", "timing") else "no_goal", str(e)))
+                ledger.note(t.id, reason("reach" if e.cause in ("reach", "timing") else
+                                         "blocked" if e.cause == "blocked" else "no_goal", str(e)))
     return None
