@@ -3,7 +3,8 @@ cores go while the whole station picks (issue 26).
 
 Runs the station on the scenario (default.yaml) as `scripts/bench station` does; after `warmup`
 sim seconds it samples, for `seconds` of wall time, every process of the launch (and this
-recorder) with py-spy (`record --format raw --nonblocking`, idle threads left out) and reads each
+recorder) with py-spy (`record --format raw --nonblocking`, idle threads left out: py-spy's own test, and
+stacks whose leaf frame is a wait, IDLE_LEAVES) and reads each
 process's CPU time from /proc. A process's samples are sorted into what they were doing by the
 frames of their stacks (CATEGORIES, first match from the leaf up); a category's share is its
 samples' part of the process's CPU time. Prints:
@@ -38,6 +39,19 @@ CATEGORIES = [
     ("tracking", ("/tracking/", "perception", "reconstruct")),
     ("annotated image", ("annot", "_draw", "cv2.put", "drawMarker")),
 ]
+
+
+# leaf frames of a thread that waits (py-spy --nonblocking cannot always tell, so these are left
+# out as idle: rospy's publisher queues wait on a Condition, its receivers block in recv)
+IDLE_LEAVES = ("Condition.wait (threading.py", "Event.wait (threading.py", "recv_buff (rospy/impl/tcpros_base.py:106)",
+               "select (selectors.py", "SocketIO.readinto (socket.py", "_wait_for_tstate_lock (threading.py",
+               "accept (socket.py", "sleep (", "poll (selectors.py", "wait (multiprocessing/connection.py")
+
+
+def _idle(stack):
+    """Is the leaf frame of a py-spy stack a wait (IDLE_LEAVES)?"""
+    leaf = stack.rsplit(";", 1)[-1]
+    return any(k in leaf for k in IDLE_LEAVES)
 
 
 def _tree(root_pid):
@@ -115,7 +129,7 @@ def profile(pids, recorder, seconds, rate, work):
         if p in procs and os.path.exists(procs[p][1]):
             for line in open(procs[p][1]):
                 stack, _, n = line.rstrip("\n").rpartition(" ")
-                if stack and n.isdigit():
+                if stack and n.isdigit() and not _idle(stack):
                     cat = "recorder" if p == recorder else _category(stack)
                     cats[cat] = cats.get(cat, 0) + int(n)
         res[p] = (c1 - c0, cats)

@@ -21,6 +21,15 @@ def test_a_stack_goes_to_its_leaf_most_known_frame():
     assert bp._category("main (foo.py:1);bar (baz.py:2)") == "other Python"
 
 
+def test_a_thread_that_waits_is_idle_and_one_that_works_is_not():
+    assert bp._idle("run (threading.py:1);_run (rospy/impl/tcpros_pubsub.py:400);wait (threading.py:320);"
+                    "Condition.wait (threading.py:320)")
+    assert bp._idle("receive_loop (rospy/impl/tcpros_base.py:800);recv_buff (rospy/impl/tcpros_base.py:106)")
+    assert not bp._idle("receive_loop (rospy/impl/tcpros_base.py:800);recv_buff (rospy/impl/tcpros_base.py:108)")
+    assert not bp._idle("step (simulation.py:200);stepSimulation (x:1)")
+    assert not bp._idle("Condition.wait (threading.py:320);render (renderer.py:80)"), "the leaf decides"
+
+
 def test_the_process_tree_holds_the_children():
     child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     try:
