@@ -250,6 +250,36 @@ def test_at_a_fast_belt_the_estimate_settles_on_distance_and_again_after_every_g
     assert per.belt.speed == pytest.approx(speed, rel=0.02)
 
 
+def test_brief_looks_that_agree_keep_the_settled_estimate_for_a_station_picking_at_its_pace():
+    """A station that picks as fast as it can: 3 s of frames at first, then looks of 0.6 s at the
+    observation pose between 4.5 s away (picks), for 45 s. No look lasts the settled_span (1 s) a
+    fresh estimate needs at 0.10 m/s; each agrees with the settled one, which it renews, so every
+    look is ready within 0.45 s of coming back (without renewal the held estimate ran out after
+    hold_time, 10 s, and from then on no look was ever ready). Past renew_for the held one is
+    not renewed: hold_time after its last renewal a look has to wait for a settled fresh
+    estimate of its own."""
+    scene = Scene(speed=SPEED, spacing=0.08, lateral=0.01, y0=-0.5, z=LIP_Z, s_start=-6.0, s_end=1.0, seed=2)
+    cam = camera()
+    T = look_down_pose(0.15, -0.5, LIP_Z + 0.30)
+    per = Perception(cam, tcfg.load(), "base", renew_for=30.0)
+    looks = [(3.0 + 4.5 + k * 5.1, 3.0 + 4.5 + k * 5.1 + 0.6) for k in range(11)]  # the last starts at 58.5 s
+    ready_after = {}
+    for t, px, _lab, _n in pixel_frames(scene, cam, T, FPS, looks[-1][1], noise_px=0.3, seed=4):
+        look = next((i for i, (a, b) in enumerate(looks) if a <= t < b), None)
+        if t < 3.0 or look is not None:
+            per.update(t, px, T)
+            if look is not None and per.ready and look not in ready_after:
+                ready_after[look] = t - looks[look][0]
+    renewable = [i for i, (a, _b) in enumerate(looks) if a - 3.0 <= per.renew_for]
+    assert all(i in ready_after and ready_after[i] < 0.45 for i in renewable), \
+        f"looks within renew_for not ready at once: {ready_after}"
+    assert per.belt_changes == 0
+    # the last renewal (within renew_for) then stands in for hold_time more
+    late = [i for i, (a, _b) in enumerate(looks) if a - 3.0 > per.renew_for + per.hold_time]
+    assert late and all(i not in ready_after for i in late), \
+        f"past renew_for a 0.6 s look has no settled estimate: {ready_after}"
+
+
 def test_after_a_short_gap_the_tracks_seen_again_confirm_the_held_estimate():
     """A 1 s gap (a camera dropout at home): the confirmed tracks are seen again where the held
     belt estimate carried them, so picking goes on from the first frame back."""

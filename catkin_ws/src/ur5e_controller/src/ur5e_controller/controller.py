@@ -114,7 +114,8 @@ class Perception:
 
     def __init__(self, camera: CameraModel, cfg: Optional[dict] = None, frame: str = "base",
                  settled_span: float = 1.0, hold_time: float = 10.0, change_sigma: float = 4.0,
-                 change_fraction: float = 0.05, settled_travel: float = 0.10, min_settled_span: float = 0.2):
+                 change_fraction: float = 0.05, settled_travel: float = 0.10, min_settled_span: float = 0.2,
+                 renew_for: float = 60.0):
         """settled_span: s of track history a belt estimate needs to be trusted for picking, or
         less (at least min_settled_span) where the lips moved settled_travel m in it: the
         velocity's precision comes from the distance they moved (at 0.5 m/s a lip crosses the
@@ -125,10 +126,16 @@ class Perception:
         standard deviations and more than change_fraction of the held speed (the belt changed
         speed while the camera was away), the held one is dropped, and picking waits until the
         fresh one has settled. Before the fresh one is valid, the held one is shown but `ready`
-        is False."""
+        is False. A fresh look that agrees renews it: hold_time then counts from that look, for
+        up to renew_for s after the held estimate was measured (a station that picks as soon as
+        it can stays at home about half a second, never the settled_span a fresh estimate needs
+        at 0.10 m/s: without renewal the held one ran out every other pick, and that pick waited a
+        second for a settled fresh one; after renew_for the next look waits for one)."""
         self.settled_span, self.hold_time = float(settled_span), float(hold_time)
         self.settled_travel, self.min_settled_span = float(settled_travel), float(min_settled_span)
         self.change_sigma, self.change_fraction = float(change_sigma), float(change_fraction)
+        self.renew_for = float(renew_for)
+        self._held_confirmed = -math.inf  # the last fresh look that agreed with the held estimate
         self.belt_changes = 0   # held estimates dropped because the fresh one disagreed
         self._held = None
         self._checked = True    # the belt estimate in use agrees with what the camera sees now
@@ -179,14 +186,17 @@ class Perception:
         the last one that did (within hold_time), else the fresh one (maybe invalid)."""
         if self._is_settled(b):  # what the camera sees now, on enough history: checked
             self._held, self._checked = b, True
+            self._held_confirmed = -math.inf
             return b
         self._checked = True
-        if self._held is not None and stamp - self._held.stamp <= self.hold_time:
+        if self._held is not None and stamp - max(self._held.stamp, self._held_confirmed) <= self.hold_time:
             if b is not None and b.valid:
                 if self._disagree(b, self._held):
                     self._held = None
                     self.belt_changes += 1
                     return b
+                if stamp - self._held.stamp <= self.renew_for:
+                    self._held_confirmed = float(stamp)
                 return self._held
             # too little fresh history to compare yet (the first frames back): picked with only if
             # the tracks seen again are where the held estimate carried them
