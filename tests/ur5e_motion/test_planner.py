@@ -1,4 +1,5 @@
 """The pick/place planner with collision checks against the station."""
+import dataclasses
 import time
 
 import numpy as np
@@ -57,6 +58,74 @@ def test_lift_home_and_place_plan(planner):
     place = planner.plan_place(plan.grasp_q, to_plan(CFG.place_xyz), gap=0.02)
     T = planner.kin.fk(place.final)
     np.testing.assert_allclose((T_W_BASE @ np.r_[T[:3, 3], 1])[:3], CFG.place_xyz, atol=1e-9)
+
+
+def _world(planner, q):
+    return (T_W_BASE @ np.r_[planner.kin.fk(q)[:3, 3], 1])[:3]
+
+
+@pytest.mark.parametrize("x, y", [(-0.35, 0.45), (0.0, 0.55), (0.45, 0.5)])
+def test_a_held_pick_ends_lifted_and_its_place_keeps_the_bottle_above_the_lips(planner, x, y):
+    plan = planner.plan_pick(CFG.home_joints, to_plan([x, y, 0.9]))
+    up = planner.plan_after_pick(plan.grasp_q, held=True, gap=0.02)
+    assert [p[0] for p in up.phases] == ["lift"]
+    np.testing.assert_allclose(_world(planner, up.final), _world(planner, plan.grasp_q) + [0, 0, CFG.lift_height],
+                               atol=1e-6)
+    # nothing held: home, as before; and the original's lift and home when asked for
+    assert [p[0] for p in planner.plan_after_pick(plan.grasp_q, held=False, gap=0.0).phases] == ["lift", "home"]
+    original = MotionPlanner(planner.kin, planner.limits, dataclasses.replace(CFG, home_after_pick=True),
+                             T_W_BASE, planner.checker)
+    assert [p[0] for p in original.plan_after_pick(plan.grasp_q, held=True, gap=0.02).phases] == ["lift", "home"]
+    # the place from up there: the held bottle (its bottom 0.138 m below the TCP: a 0.15 m bottle
+    # held 12 mm below its lip) passes over the belt clear of the other bottles' lips (0.90 m)
+    place = planner.plan_place(up.final, to_plan(CFG.place_xyz), gap=0.02)
+    w = np.array([_world(planner, q) for q in place.q])
+    over_belt = np.abs(w[:, 1] - 0.5) < 0.17
+    assert over_belt.any()
+    assert w[over_belt, 2].min() - (0.15 - CFG.grasp_depth) > 0.90 + 0.015, "the held bottle sweeps the lips"
+    assert place.duration + up.duration < planner.plan_lift_and_home(plan.grasp_q, gap=0.02).duration + \
+        planner.plan_place(CFG.home_joints, to_plan(CFG.place_xyz), gap=0.02).duration - 0.3
+
+
+def test_the_release_is_sent_in_flight_only_where_the_bottle_lands_over_the_point(planner):
+    plan = planner.plan_pick(CFG.home_joints, to_plan([-0.2, 0.5, 0.9]))
+    target = to_plan(CFG.place_xyz)
+    place = planner.plan_place(planner.plan_after_pick(plan.grasp_q, True, 0.02).final, target, gap=0.02)
+    T = place.duration
+    t = planner.release_time(place, target)
+    assert T - CFG.release_max_lead - 1e-9 <= t < T - 0.05, f"released {T - t:.2f} s before arrival"
+
+    def state(ts):  # the TCP (world) when the bottle is free, and its velocity
+        q = lambda tt: np.array([np.interp(min(max(tt, 0), T), place.t, place.q[:, j]) for j in range(6)])  # noqa: E731
+        t1 = ts + CFG.release_free_delay
+        return _world(planner, q(t1)), (_world(planner, q(t1 + 0.01)) - _world(planner, q(t1 - 0.01))) / 0.02
+
+    p, v = state(t)
+    goal = np.asarray(CFG.place_xyz)
+    assert np.linalg.norm((p - goal)[:2]) <= CFG.release_radius + 1e-6
+    assert np.linalg.norm((p + v * CFG.release_fall_time - goal)[:2]) <= CFG.release_radius + 1e-6
+    assert np.linalg.norm(v[:2]) > 0.05, "not in flight"
+    # one sample earlier the bottle would not land within the radius (t is the earliest)
+    k = int(np.searchsorted(place.t, t))
+    if k > 0 and place.t[k - 1] >= T - CFG.release_max_lead:
+        p0, v0 = state(float(place.t[k - 1]))
+        assert max(np.linalg.norm((p0 - goal)[:2]), np.linalg.norm((p0 + v0 * CFG.release_fall_time - goal)[:2])) > \
+            CFG.release_radius
+    # radius 0: on arrival
+    on_arrival = MotionPlanner(planner.kin, planner.limits, dataclasses.replace(CFG, release_radius=0.0),
+                               T_W_BASE, planner.checker)
+    assert on_arrival.release_time(place, target) == T
+
+
+def test_after_the_release_the_arm_goes_home_directly_or_lifts_first_when_told(planner):
+    q_bin = planner.ik(to_plan(CFG.place_xyz), CFG.home_joints)
+    back = planner.plan_after_place(q_bin, gap=CFG.release_gap)
+    assert [p[0] for p in back.phases] == ["home"]
+    np.testing.assert_allclose(back.final, CFG.home_joints, atol=1e-9)
+    lifting = MotionPlanner(planner.kin, planner.limits, dataclasses.replace(CFG, place_lift_height=0.1),
+                            T_W_BASE, planner.checker)
+    assert [p[0] for p in lifting.plan_after_place(q_bin, gap=CFG.release_gap).phases] == ["lift", "home"]
+    assert back.duration < planner.plan_lift_and_home(q_bin, gap=CFG.release_gap).duration - 0.3
 
 
 def test_a_colliding_plan_is_refused_with_the_reason(planner):

@@ -17,10 +17,27 @@ grasp:
   hold_min_gap: 0.005                # m: a close that ends below this gap held nothing
   hold_max_gap: 0.045                # m: fingers at rest between the two hold a bottle (lips 20-30 mm);
                                      # wider is open (the place leaves release_gap)
+  home_after_pick: false             # false: a pick that holds a bottle ends lifted (lift_height above the grasp) and the
+                                     # place goes to the bin from there (1.5 s less per cycle than lift, home, then to the
+                                     # bin; the held bottle's bottom stays >= 1.9 cm above the lips on the way); true: the
+                                     # original's lift and home. A pick that holds nothing always goes home
 place:                               # TCP position over the drop-off bin (the gripper opens there)
   frame_id: world
   xyz: [0.55, 0.0, 1.05]              # high: on the way from home the held bottle's bottom stays >= 3 cm
                                      # above the lips on the belt (at 0.80 it swept through them); it drops into the bin
+  lift_height: 0.0                   # after the release, straight up this far, then home; 0: home directly (a collision-
+                                     # checked joint motion; lift and home where that collides): 0.55 s less than a 0.18 lift
+  # release in flight: the opening is sent while the arm still decelerates onto the place point,
+  # at the earliest moment from which the bottle, free release_free_delay s after the send (the
+  # action's round trip and the few mm until the pads let go of the lip), lands within
+  # release_radius of the point (its horizontal position then, plus its velocity times
+  # release_fall_time); at most release_max_lead s before the motion ends. release_radius 0: open
+  # on arrival. The bin's opening is 0.30 x 0.30 m (layout.yaml): a 0.05 radius keeps the
+  # bottle (body radius 20 mm) 8 cm inside its walls.
+  release_radius: 0.05
+  release_free_delay: 0.08             # s
+  release_fall_time: 0.30              # s, from under the place point (bottom ~0.91 m) to the bin's floor (0.40 m)
+  release_max_lead: 0.40               # s
 cartesian_limits:                    # straight-line segments (approach, descend, lift)
   max_velocity: 0.6
   max_acceleration: 4.0

@@ -110,6 +110,11 @@ class TestMovement(unittest.TestCase):
         self.assertGreater(result.planned_duration, 0.0)
         self.assertLess(result.target_reached_time, result.gripper_done_time)
         self.assertEqual(self.bottle(res.id).state, BottleState.GRASPED, "the simulator says the bottle is not held")
+        held = self.bottle(res.id).lip
+        if not self.motion["grasp"].get("home_after_pick", False):  # the pick ends lifted above where it grasped
+            up = self.motion["grasp"]["lift_height"]
+            self.assertLess(math.dist((held.x, held.y, held.z), (lip[0], lip[1], lip[2] + up)), 0.02,
+                            f"the held lip is at {held}, not {up} m above where it was picked {lip}")
         # a pick while holding it would open the fingers over the belt: refused, the bottle stays held
         state, result, fb = self.send(self.pick_goal((0.3, 0.5, 0.90)))
         self.assertEqual(state, GoalStatus.REJECTED, result.reason)
@@ -121,6 +126,10 @@ class TestMovement(unittest.TestCase):
                                                    z=place["xyz"][2], pick=False, max_duration=5.0))
         self.assertEqual(state, GoalStatus.SUCCEEDED, result.reason)
         self.assertEqual(fb, [1, 2, 3, 4, 5], f"feedback progress {fb}")
+        if self.motion["place"].get("release_radius", 0.0) > 0:  # the release was sent in flight
+            # opening from the lip to release_gap takes about 0.3 s; sent on arrival it ends later
+            self.assertLess(result.gripper_done_time - result.target_reached_time, 0.25,
+                            "the gripper opened after the arrival, not on the way")
         self.wait_sim(1.0)
         self.assertEqual(self.bottle(res.id).state, BottleState.IN_BIN, "the bottle did not end up in the bin")
 

@@ -5,13 +5,19 @@ Action `movement` (ur5e_station_msgs/Movement): move the TCP to a point and pick
   pick:  plan (joint-space approach above the point, straight descent to the grasp pose around
          the lip); fail fast if it takes longer than max_duration; execute through the arm's
          FollowJointTrajectory action; at close_gripper_time minus the gripper's closing time send
-         the close through GripperCommand (close_gripper_time 0: close on arrival); then lift and
-         go home. success: the gripper holds something (its result: stalled with the pads apart).
+         the close through GripperCommand (close_gripper_time 0: close on arrival); then lift, and
+         go home unless a bottle is held (motion.yaml grasp.home_after_pick false: the place goes
+         to the bin from up there). success: the gripper holds something (its result: stalled
+         with the pads apart).
   pick, strategy "follow" (velocity vx, vy, vz of the lip at x, y, z at sim time point_time):
          intercept the bottle, descend, close and lift while moving with it, decelerate
-         (ur5e_motion.follow), then home: one stamped trajectory, timed to the bottle.
-  place: plan to the point, execute, open (to release_gap), lift, home.
-Feedback progress: 1 planned, 2 executing, 3 target reached, 4 gripper closed/opened, 5 moving home.
+         (ur5e_motion.follow), then up (and home, as a wait's pick): one stamped trajectory, timed
+         to the bottle.
+  place: plan to the point, execute, open (to release_gap; in flight, while the arm decelerates
+         onto the point, once the bottle would land within place.release_radius of it), home
+         (directly where that is collision-free; place.lift_height).
+Feedback progress: 1 planned, 2 executing, 3 target reached, 4 gripper closed/opened, 5 moving home
+(or, after a pick that holds a bottle, up to where the place starts).
 Result: success, reason and cause (timing, reach, grasp, gripper, robot, preempted, internal).
 
 The gripper is driven as ros-industrial's robotiq_2f_gripper_action_server takes it (gripper.py):
@@ -110,6 +116,11 @@ class _ActionServer(actionlib.ActionServer):
                                    (goal_id.stamp - now).to_sec())
             goal_id = GoalID(stamp=now, id=goal_id.id)
         super().internal_cancel_callback(goal_id)
+
+
+def _phases_name(tr) -> str:
+    """'lift', 'home', 'lift and home': what a trajectory's phases do, for logs and rviz."""
+    return " and ".join(dict.fromkeys(name for name, _, _ in tr.phases)) or "move"
 
 
 def _wall_deadline(sim_span: float) -> float:
@@ -719,10 +730,10 @@ class MovementServer:
         # home; where the follow ended near the edge of the reach the straight lift may not fit:
         # then home directly (it rises on the way)
         try:
-            back = self.planner.plan_lift_and_home(self.settled_joints(), gap=gap)
+            back = self.planner.plan_after_pick(self.settled_joints(), bool(held), gap=gap)
         except PlanningError:
             back = self.planner.plan_home(self.joints(), gap=gap)
-        self._run(back, gh, "lift and home", from_current=True)
+        self._run(back, gh, _phases_name(back), from_current=True)
         res.success = bool(held)
         if not held:
             res.cause = "grasp"
@@ -842,6 +853,7 @@ class MovementServer:
                 tick()
                 time.sleep(self.poll)
             held, gap = self._finish_close(gh, res)
+            back = self.planner.plan_after_pick(self.settled_joints(), bool(held), gap=gap)
         else:
             gap = self.gap()
             try:
@@ -853,12 +865,28 @@ class MovementServer:
             if tr.duration > g.max_duration:
                 raise Aborted(f"the motion to the point takes {tr.duration:.3f} s, more than max_duration "
                               f"{g.max_duration:.3f} s", "timing")
+            # release in flight (motion.yaml place.release_radius): sent while the arm decelerates
+            # onto the point, once the bottle would land within the radius; on arrival while the
+            # speed slider is below 100 % (the motion's timing is then the scaled controller's)
+            with self._robot_lock:
+                full_speed = self.robot.scaling >= 1.0 - 1e-3
+            t_release = self.planner.release_time(tr, p) if full_speed else tr.duration
+            released = {"sent": False}
+            t_start = rospy.get_time()
+
+            def tick():
+                if not released["sent"] and rospy.get_time() >= t_start + t_release:
+                    self._grip_send(self.cfg.release_gap, self.contract.gentle_effort)
+                    released["sent"] = True
+
             self._feedback(gh, MovementFeedback.EXECUTING)
-            self._run(tr, gh, "place")
+            self._run(tr, gh, "place", on_tick=tick if t_release < tr.duration else None)
             res.target_reached_time = rospy.get_time()
             self._feedback(gh, MovementFeedback.TARGET_REACHED)
             try:
-                self._grip(self.cfg.release_gap, self.contract.gentle_effort, "release", gh)
+                if not released["sent"]:
+                    self._grip_send(self.cfg.release_gap, self.contract.gentle_effort)
+                self._grip_finish("release", gh)
             finally:
                 if self._learn_from_release:
                     # opening from the lip: free of contact from just above the widest lip
@@ -867,9 +895,9 @@ class MovementServer:
             res.gripper_gap = self.gap() if self.gap() is not None else float("nan")
             self._feedback(gh, MovementFeedback.GRIPPER_DONE)
             held, gap = True, self.cfg.release_gap
+            back = self.planner.plan_after_place(self.settled_joints(), gap=gap)
         self._feedback(gh, MovementFeedback.MOVING_HOME)
-        self._run(self.planner.plan_lift_and_home(self.settled_joints(), gap=gap), gh, "lift and home",
-                  from_current=True)
+        self._run(back, gh, _phases_name(back), from_current=True)
         res.success = bool(held)
         if not held:
             res.cause = "grasp"

@@ -95,6 +95,13 @@ class MotionConfig:
     hold_max_gap: float = 0.045
     planning_frame: str = "base"
     tcp_link: str = "gripper_tcp"
+    # the cycle after the close and after the release (motion.yaml grasp.home_after_pick, place.*)
+    home_after_pick: bool = False
+    place_lift_height: float = 0.0
+    release_radius: float = 0.0
+    release_free_delay: float = 0.08
+    release_fall_time: float = 0.30
+    release_max_lead: float = 0.40
 
     @classmethod
     def from_yaml(cls, motion: str, gripper: str) -> "MotionConfig":
@@ -121,6 +128,12 @@ class MotionConfig:
                 hold_max_gap=float(m["grasp"].get("hold_max_gap", 0.045)),
                 planning_frame=m.get("planning_frame", "base"),
                 tcp_link=m.get("tcp_link", "gripper_tcp"),
+                home_after_pick=bool(m["grasp"].get("home_after_pick", False)),
+                place_lift_height=float(m["place"].get("lift_height", 0.0)),
+                release_radius=float(m["place"].get("release_radius", 0.0)),
+                release_free_delay=float(m["place"].get("release_free_delay", 0.08)),
+                release_fall_time=float(m["place"].get("release_fall_time", 0.30)),
+                release_max_lead=float(m["place"].get("release_max_lead", 0.40)),
             )
         except (KeyError, TypeError) as e:
             raise MotionError(f"{motion}: missing or bad entry {e}") from e
@@ -130,6 +143,11 @@ class MotionConfig:
             v = getattr(cfg, name)
             if not 0.0 < v <= 1.0:
                 raise MotionError(f"{motion}: {name} must be in (0, 1], got {v}")
+        for name in ("place_lift_height", "release_radius", "release_free_delay", "release_fall_time",
+                     "release_max_lead"):
+            v = getattr(cfg, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise MotionError(f"{motion}: place.{name.replace('place_', '')} must be finite and >= 0, got {v}")
         return cfg
 
     def tool_transform(self) -> np.ndarray:

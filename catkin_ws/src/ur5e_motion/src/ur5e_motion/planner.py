@@ -105,12 +105,73 @@ class MotionPlanner:
         tr = approach.then(descend)
         return PickPlan(tr, tr.final.copy(), grasp)
 
-    def plan_lift_and_home(self, q0: Sequence[float], gap: Optional[float] = None, **kw) -> JointTrajectory:
-        """Straight up by lift_height ('lift'), then home ('home')."""
-        p = self.kin.fk(q0)[:3, 3] + self.up * self.cfg.lift_height
-        lift = self.line(q0, p, "lift", gap, **kw)
+    def plan_lift(self, q0: Sequence[float], gap: Optional[float] = None, height: Optional[float] = None,
+                  **kw) -> JointTrajectory:
+        """Straight up by `height` (default lift_height) ('lift')."""
+        p = self.kin.fk(q0)[:3, 3] + self.up * (self.cfg.lift_height if height is None else height)
+        return self.line(q0, p, "lift", gap, **kw)
+
+    def plan_lift_and_home(self, q0: Sequence[float], gap: Optional[float] = None, height: Optional[float] = None,
+                           **kw) -> JointTrajectory:
+        """Straight up by `height` (default lift_height) ('lift'), then home ('home')."""
+        lift = self.plan_lift(q0, gap, height, **kw)
         home = self.move_joints(lift.final, self.cfg.home_joints, "home", gap, **kw)
         return lift.then(home)
+
+    def plan_after_pick(self, q0: Sequence[float], held: bool, gap: Optional[float] = None, **kw) -> JointTrajectory:
+        """After a pick's close: with a bottle held and home_after_pick false, the lift alone (the
+        place goes to the bin from up there); else lift and home."""
+        if held and not self.cfg.home_after_pick:
+            return self.plan_lift(q0, gap, **kw)
+        return self.plan_lift_and_home(q0, gap, **kw)
+
+    def plan_after_place(self, q0: Sequence[float], gap: Optional[float] = None, **kw) -> JointTrajectory:
+        """After the release over the bin: home directly (place.lift_height 0) where that joint
+        motion is collision-free, else straight up (place.lift_height, or lift_height where it is
+        0) and home."""
+        h = self.cfg.place_lift_height
+        if h <= 0.0:
+            try:
+                return self.plan_home(q0, gap, **kw)
+            except PlanningError:
+                h = self.cfg.lift_height
+        return self.plan_lift_and_home(q0, gap, height=h, **kw)
+
+    def release_time(self, tr: JointTrajectory, target: Sequence[float]) -> float:
+        """When, in s from the start of `tr` (a place motion ending over the bin at `target`, a TCP
+        position in the planning frame), to send the release so that the bottle lands within
+        place.release_radius of the point: the earliest trajectory sample, at most
+        release_max_lead before the end, from which on the bottle, free release_free_delay s after
+        the send, is over the point (horizontally within the radius) and would land there (that
+        position plus its horizontal velocity times release_fall_time). tr.duration when the
+        radius is 0 or no earlier sample qualifies (open on arrival)."""
+        cfg = self.cfg
+        T = tr.duration
+        if cfg.release_radius <= 0.0 or len(tr.t) < 2:
+            return T
+        target = np.asarray(target, float)
+        up = self.up / np.linalg.norm(self.up)
+
+        def horizontal(v):
+            return v - up * float(up @ v)
+
+        def pos(t):
+            t = min(max(t, 0.0), T)
+            return self.kin.fk(np.array([np.interp(t, tr.t, tr.q[:, j]) for j in range(tr.q.shape[1])]))[:3, 3]
+
+        def lands(t_send):
+            t, d = t_send + cfg.release_free_delay, 0.01
+            p = pos(t)
+            v = (pos(t + d) - pos(t - d)) / (2 * d)
+            return (np.linalg.norm(horizontal(p - target)) <= cfg.release_radius
+                    and np.linalg.norm(horizontal(p + v * cfg.release_fall_time - target)) <= cfg.release_radius)
+
+        ok = np.array([t >= T - cfg.release_max_lead and lands(float(t)) for t in tr.t])
+        # the earliest sample from which every later one qualifies
+        k = len(ok)
+        while k > 0 and ok[k - 1]:
+            k -= 1
+        return float(tr.t[k]) if k < len(ok) else T
 
     def plan_place(self, q0: Sequence[float], p_tcp: Sequence[float], gap: Optional[float] = None, **kw) -> JointTrajectory:
         """To the place point ('place', joint space)."""
