@@ -196,8 +196,14 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         rospy.Subscriber("/controller/tracks", TrackedBottleArray, on_tracks, queue_size=50)
         rospy.Subscriber("/controller/belt_velocity", BeltVelocity, on_belt, queue_size=50)
         rospy.Subscriber("/controller/status", ControllerStatus, lambda m: status.__setitem__(0, m), queue_size=5)
-        rospy.Subscriber("/ur5e/camera/image_raw", Image, on_image, queue_size=5, buff_size=2 ** 24)
-        rospy.Subscriber("/controller/annotated_image", Image, on_annotated, queue_size=5, buff_size=2 ** 24)
+        # the camera's images only while a grasp frame is awaited, the annotated ones only for the
+        # video's first video_seconds: each subscriber of a 640x480 image costs the simulator (and
+        # the controller) a 0.92 MB serialisation and write per frame (docs/experiments/
+        # 2026-12-24-station-profile.md), which a real cell's controller would not pay
+        subs = {"image": None, "annotated": None}
+        if video_seconds > 0:
+            subs["annotated"] = rospy.Subscriber("/controller/annotated_image", Image, on_annotated, queue_size=5,
+                                                 buff_size=2 ** 24)
         sim_diag = {}                    # the simulator's last /diagnostics values
 
         def on_diag(m):
@@ -297,6 +303,19 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
                                      "progress": int(c.progress) if c else 0, "holding": bool(c and c.holding),
                                      "done": what.startswith(("killed", "asked"))})
                 say(f"  t = {now - t_start:5.1f} s  {what}{phase} (scenario fault)")
+            if subs["annotated"] is not None and video["t0"] is not None and now - video["t0"] > video_seconds + 1.0:
+                subs["annotated"].unregister()
+                subs["annotated"] = None
+            with lock:
+                waiting = bool(pending_frames)
+            if waiting and subs["image"] is None:
+                subs["image"] = rospy.Subscriber("/ur5e/camera/image_raw", Image, on_image, queue_size=5,
+                                                 buff_size=2 ** 24)
+            elif not waiting and subs["image"] is not None:
+                subs["image"].unregister()
+                subs["image"] = None
+                with lock:
+                    images.clear()
             with lock:
                 for pt, name in list(pending_frames):
                     if images and images[-1][0] >= pt:

@@ -6,7 +6,8 @@ by ~camera_stamp_offset): the camera's calibrated model (camera_info, its distor
 honoured or refused) and its pose at the stamp (TF, the calibrated optical frame) -> the lips on
 the lip plane in the robot's base frame -> tracks -> the belt's velocity -> predictions;
 published: ~tracks, ~belt_velocity, ~annotated_image (detections, IDs, the target's predicted
-pick point), ~markers (rviz), ~status.
+pick point; the camera's images are subscribed to only while it has a subscriber or a calibration
+check needs a frame), ~markers (rviz), ~status.
 
 Choosing: ~pick_track (service, by track ID; the panel uses it), rviz's "Publish Point"
 (clicked_point: the nearest track within 6 cm), or ~auto (std_srvs/SetBool; parameter mode:
@@ -254,8 +255,14 @@ class ControllerNode:
                              lambda m: self._on_robot(safety_mode=m.mode), queue_size=5)
         except ImportError:
             rospy.logwarn("controller: no ur_dashboard_msgs: the robot's safety mode is not watched")
-        rospy.Subscriber(p("image_topic", "ur5e/camera/image_raw", str), Image, self._on_image, queue_size=2,
-                         buff_size=2 ** 24)
+        # the camera's images only while something needs them (_update_image_sub): ~annotated_image
+        # has a subscriber, or a calibration check waits for a frame (frame_after). The controller
+        # picks from the detector's lip detections; an image subscriber costs the camera driver a
+        # full frame's serialisation and write (docs/experiments/2026-12-24-station-profile.md)
+        self.image_topic = p("image_topic", "ur5e/camera/image_raw", str)
+        self._image_sub = None
+        self._image_sub_lock = threading.Lock()
+        self._image_users = 0
         rospy.Subscriber(p("detections_topic", "object_detect/detections", str), LipDetections, self._on_detections,
                          queue_size=2)
         rospy.Subscriber("clicked_point", PointStamped, self._on_click, queue_size=2)
@@ -294,13 +301,35 @@ class ControllerNode:
     def frame_after(self, t: float, timeout: float = 20.0):
         """The first camera image stamped at or after sim time t (None after `timeout` s of wall time)."""
         w0 = time.time()
-        while time.time() - w0 < timeout and not rospy.is_shutdown():
+        with self._lock:
+            self._image_users += 1
+        try:
+            self._update_image_sub()
+            while time.time() - w0 < timeout and not rospy.is_shutdown():
+                with self._lock:
+                    for stamp, m in self._images.items():
+                        if stamp >= t:
+                            return m
+                time.sleep(0.01)
+            return None
+        finally:
             with self._lock:
-                for stamp, m in self._images.items():
-                    if stamp >= t:
-                        return m
-            time.sleep(0.01)
-        return None
+                self._image_users -= 1
+
+    def _update_image_sub(self):
+        """Subscribe to the camera's images while ~annotated_image has a subscriber or a
+        frame_after waits; unsubscribe (and drop the frames kept) when neither."""
+        with self._image_sub_lock:  # not self._lock: _on_image takes it, and unregister may wait on a callback
+            with self._lock:
+                want = self._image_users > 0 or self.pub_img.get_num_connections() > 0
+            if want and self._image_sub is None:
+                self._image_sub = rospy.Subscriber(self.image_topic, Image, self._on_image, queue_size=2,
+                                                   buff_size=2 ** 24)
+            elif not want and self._image_sub is not None:
+                self._image_sub.unregister()
+                self._image_sub = None
+                with self._lock:
+                    self._images.clear()
 
     @property
     def state(self) -> str:
@@ -624,6 +653,7 @@ class ControllerNode:
             if time.time() >= next_param:  # the movement server learns the closing time from each close
                 next_param = time.time() + 1.0
                 self._refresh_closing_time()
+                self._update_image_sub()
             try:
                 self._turn()
             except Exception as e:  # noqa: BLE001  (one turn's failure must not end the worker)
