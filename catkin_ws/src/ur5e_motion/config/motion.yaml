@@ -18,9 +18,10 @@ grasp:
   hold_max_gap: 0.045                # m: fingers at rest between the two hold a bottle (lips 20-30 mm);
                                      # wider is open (the place leaves release_gap)
   home_after_pick: false             # false: a pick that holds a bottle ends lifted (lift_height above the grasp) and the
-                                     # place goes to the bin from there (1.5 s less per cycle than lift, home, then to the
-                                     # bin; the held bottle's bottom stays >= 1.9 cm above the lips on the way); true: the
-                                     # original's lift and home. A pick that holds nothing always goes home
+                                     # place goes to the bin from there (lift then bin: 1.3-1.8 s by the planner, against
+                                     # 2.1-2.2 s for lift, home, then bin; the held bottle's bottom stays >= 1.9 cm above the
+                                     # lips on the way); true: the original's lift and home. A pick that holds nothing
+                                     # always goes home
 place:                               # TCP position over the drop-off bin (the gripper opens there)
   frame_id: world
   xyz: [0.55, 0.0, 1.05]              # high: on the way from home the held bottle's bottom stays >= 3 cm
