@@ -246,3 +246,25 @@ def test_bottles_closer_than_a_spacing_but_farther_than_min_separation_each_get_
     assert tr.stats["duplicates_dropped"] == 0
     with pytest.raises(ValueError):
         MotionTracker(min_separation=-0.01)
+
+
+def test_a_lip_the_border_cuts_keeps_its_track_through_a_missed_frame():
+    # tracking.test in CI gave two bottles a second ID near the image's edge: a lip the border
+    # cuts is detected inward of its centre; missed one frame, its track is then predicted past
+    # the edge, and the next detection started a second track (confirmed a frame later).
+    # 0.10 m/s, 15 Hz, 5 cm apart; each bottle missed in its last frame before the edge.
+    x0, x1, y0, y1 = WINDOW
+    sc = Scene(speed=0.1, spacing=0.05, seed=2)
+    frs = frames(sc, 15.0, 8.0, (x0, x1 + 0.012, y0, y1), noise=0.0003, seed=12)
+    edge = []
+    for t, P, lab in frs:
+        P = P.copy()
+        beyond = P[:, 0] > x1
+        P[beyond, 0] = x1 - 0.002 + 0.3 * (P[beyond, 0] - x1)     # the cut box's centre
+        x_now = sc.point(sc.s0[lab.clip(0)] + sc.travel(t), sc.lat[lab.clip(0)])[:, 0]
+        x_next = sc.point(sc.s0[lab.clip(0)] + sc.travel(t + 1 / 15.0), sc.lat[lab.clip(0)])[:, 0]
+        keep = ~((lab >= 0) & (x_now <= x1) & (x_next > x1))      # the last frame before the edge
+        edge.append((t, P[keep], lab[keep]))
+    assert sum(len(f[1]) for f in edge) < sum(len(f[1]) for f in frs)   # frames were missed
+    tr = run(MotionTracker(), edge)
+    assert purity(tr, edge) == (0, 0, 0), dict(tr.stats)

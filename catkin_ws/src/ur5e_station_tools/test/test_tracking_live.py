@@ -63,6 +63,7 @@ class TestTrackingLive(unittest.TestCase):
         # one-to-one: each bottle's matched track IDs, each track ID's bottles
         ids_of = collections.defaultdict(set)
         bottles_of = collections.defaultdict(set)
+        seen_at = collections.defaultdict(list)   # (bottle, track id) -> [(stamp, u, v)]
         for f in frames:
             s = sr.truth_at(truth, f.stamp)
             for tid, p in zip(f.hyp_ids, f.hyp_points):
@@ -71,8 +72,17 @@ class TestTrackingLive(unittest.TestCase):
                 if d[j] < 0.015:
                     ids_of[int(s.ids[j])].add(tid)
                     bottles_of[tid].add(int(s.ids[j]))
+                    uv, _ = cam.project(p[None, :], f.T_world_cam)
+                    seen_at[(int(s.ids[j]), tid)].append((f.stamp, float(uv[0, 0]), float(uv[0, 1])))
         split = {b: sorted(t) for b, t in ids_of.items() if len(t) > 1}
         merged = {t: sorted(b) for t, b in bottles_of.items() if len(b) > 1}
+        # where in time and in the image each identity of a split bottle was seen (why it split)
+        for b, tids in split.items():
+            for tid in tids:
+                obs = seen_at[(b, tid)]
+                print(f"tracking_live: bottle {b} as track {tid}: {len(obs)} frames, "
+                      f"t {obs[0][0] - t0:.2f}-{obs[-1][0] - t0:.2f} s, px ({obs[0][1]:.0f},{obs[0][2]:.0f})"
+                      f" -> ({obs[-1][1]:.0f},{obs[-1][2]:.0f})", flush=True)
         # the figures, in the test's log whether it passes or not (margins are visible in CI)
         print(f"tracking_live: frames={len(frames)} bottles={len(ids_of)} split={split} merged={merged} "
               f"idf1={m['idf1']:.4f} switches={m['num_switches']} latency_median="

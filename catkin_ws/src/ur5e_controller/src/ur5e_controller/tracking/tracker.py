@@ -178,8 +178,10 @@ class MotionTracker(Tracker):
             # belt's turn would carry it round into the image)
             visible &= (stamp - seen) <= reacquire
         if self.motion_state == "valid" and len(P) and M:
-            prev = -math.inf if self._prev_stamp is None else self._prev_stamp
-            cand = np.nonzero(visible | ((seen >= prev) & (stamp - seen <= reacquire)))[0]
+            # candidates: every track seen within reacquire, also one predicted just past the
+            # image's edge (a lip the border cuts is detected inward of its centre, and flickers:
+            # missed one frame, seen again the next, it must not start a second track)
+            cand = np.nonzero(visible | (stamp - seen <= reacquire))[0]
             gates = self.gate + self.gate_growth * np.array([tracks[i].misses for i in cand], float)
             rescuable = np.array([tracks[i].status != TENTATIVE for i in cand], bool) & visible[cand]
             for ci, j in self._associate(pred[cand], gates, xy, rescuable):
