@@ -874,18 +874,21 @@ class MovementServer:
             released = {"sent": False}
             t_start = rospy.get_time()
 
-            def tick():
-                if not released["sent"] and rospy.get_time() >= t_start + t_release:
+            def release():  # once: in flight (tick) or on arrival
+                if not released["sent"]:
                     self._grip_send(self.cfg.release_gap, self.contract.gentle_effort)
                     released["sent"] = True
+
+            def tick():
+                if rospy.get_time() >= t_start + t_release:
+                    release()
 
             self._feedback(gh, MovementFeedback.EXECUTING)
             self._run(tr, gh, "place", on_tick=tick if t_release < tr.duration else None)
             res.target_reached_time = rospy.get_time()
             self._feedback(gh, MovementFeedback.TARGET_REACHED)
             try:
-                if not released["sent"]:
-                    self._grip_send(self.cfg.release_gap, self.contract.gentle_effort)
+                release()
                 self._grip_finish("release", gh)
             finally:
                 if self._learn_from_release:
