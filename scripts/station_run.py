@@ -120,6 +120,8 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         T_world_base = cv.transform_matrix(tfb.lookup_transform("world", "base", rospy.Time(0), rospy.Duration(60)))
         info = rospy.wait_for_message("/ur5e/camera/camera_info", CameraInfo, timeout=120)
         camera = CameraModel.from_camera_info(info.width, info.height, info.K, info.D)
+        # the simulator publishes a frame this long (sim s) after its stamp (tooling side: its parameter)
+        camera_latency = float(rospy.get_param("/ur5e_sim/camera/latency", 0.05))
         bridge = CvBridge()
         rec = sr.Recording()
         lock = threading.Lock()
@@ -128,6 +130,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         status = [None]
         video = {"writer": None, "frames": 0, "t0": None}
         sim_latency = []
+        stage_samples = []               # per tracks message: the stages' wall clocks (sr.perception_stages)
 
         def on_truth(m):
             ids = np.array([b.id for b in m.bottles], int)
@@ -166,7 +169,10 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
             with lock:
                 rec.frames.append(sr.Frame(stamp, T_world_base @ T_base_cam, [int(b.id) for b in seen], pts,
                                            float(m.perception_latency)))
-                sim_latency.append(rospy.get_time() - stamp)
+                now_sim = rospy.get_time()
+                sim_latency.append(now_sim - stamp)
+                stage_samples.append((stamp, now_sim, time.time(), m.image_received, m.detections_sent,
+                                      m.detections_received, m.sent))
 
         def on_belt(m):
             with lock:
@@ -362,6 +368,8 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         launch_log = st.log_path
     rep = result["report"]
     rep["perception_stamp_to_tracks_ms_p50"] = round(float(np.percentile(sim_latency, 50)) * 1e3, 1) if sim_latency else None
+    # each stage's wall time: image transport, detector, detections transport, tracking, total
+    rep["perception_stages_ms"] = sr.perception_stages(stage_samples, camera_latency)
     rep["scenario"] = os.path.relpath(scenario_path, ROOT) if scenario_path.startswith(ROOT) else scenario_path
     rep["scenario_values"] = s
     rep["driver"] = s["driver"]

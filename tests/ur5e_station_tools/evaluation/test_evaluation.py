@@ -10,6 +10,7 @@ from ur5e_station_tools.evaluation import detections as D
 from ur5e_station_tools.evaluation import grid as G
 from ur5e_station_tools.evaluation import plots
 from ur5e_station_tools.evaluation import scoring as S
+from ur5e_station_tools.evaluation import station_report as sr
 from ur5e_station_tools.evaluation.sequences import GroundTruth, SequenceSpec, load_or_record
 
 
@@ -106,3 +107,28 @@ def test_grid_durations_and_the_quick_grid_cover_the_headline_point():
     q = G.QUICK.shapes["straight"]
     assert 5 in q.fps and 0.05 in q.spacings and 3.0 in q.ks
     assert not math.isnan(spec.duration("arc", 2, 0.1))
+
+
+def test_perception_stages_from_the_nodes_wall_clocks_at_half_real_time():
+    # the simulator at half real time: wall = 1000 + 2 sim; a frame published 0.1 sim-s after its
+    # stamp, then 3 ms to the detector, 12 ms in it, 1 ms to the controller, 4 ms in it
+    rtf, lat = 0.5, 0.1
+    wall_of = lambda sim: 1000.0 + sim / rtf  # noqa: E731
+    samples = []
+    for k in range(60):
+        stamp = 1.0 + k / 15.0
+        pub = wall_of(stamp + lat)
+        got, sent_d, got_c, sent = pub + 0.003, pub + 0.015, pub + 0.016, pub + 0.020 + 0.001 * (k % 3)
+        recv_sim = stamp + lat + 0.025 * rtf          # the recorder hears the tracks 25 ms later
+        samples.append((stamp, recv_sim, wall_of(recv_sim), got, sent_d, got_c, sent))
+    samples.append((9.0, 9.2, wall_of(9.2), 0.0, 0.0, 0.0, 0.0))   # a detector that measured nothing
+    st = sr.perception_stages(samples, lat)
+    assert st["frames"] == 60
+    assert st["image_transport"]["p50"] == pytest.approx(3.0, abs=0.01)
+    assert st["detector"]["p50"] == pytest.approx(12.0, abs=0.01)
+    assert st["detections_transport"]["p50"] == pytest.approx(1.0, abs=0.01)
+    assert st["tracking"]["p50"] == pytest.approx(5.0, abs=0.01) and st["tracking"]["p99"] == pytest.approx(6.0, abs=0.05)
+    assert st["total"]["p99"] == pytest.approx(22.0, abs=0.05)
+    # nothing measured: no figures, not zeros
+    none = sr.perception_stages([s[:3] + (0.0, 0.0, 0.0, 0.0) for s in samples], lat)
+    assert none["frames"] == 0 and none["total"]["p99"] is None

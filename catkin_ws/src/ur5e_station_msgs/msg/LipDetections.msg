@@ -8,3 +8,5 @@ float64[] width               # box sizes, pixels
 float64[] height
 float64[] score               # 0..1
 float64 latency               # s (wall) spent detecting, pre-processing and NMS included
+float64 received              # wall clock (s since the epoch) when the image reached the detector's callback
+float64 sent                  # wall clock (s since the epoch) when these were published (0: not measured)

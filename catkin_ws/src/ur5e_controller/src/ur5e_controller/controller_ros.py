@@ -416,7 +416,7 @@ class ControllerNode:
                 self._images.popitem(last=False)
 
     def _on_detections(self, d: LipDetections):
-        t0 = time.perf_counter()
+        t0, received = time.perf_counter(), time.time()
         why = None
         stamp = d.header.stamp.to_sec() + self.stamp_offset  # when the frame was exposed (~camera_stamp_offset)
         why = self._bad_detections(d, stamp)
@@ -472,7 +472,7 @@ class ControllerNode:
         for t in gone:
             self._passed(t)
         latency = d.latency + (time.perf_counter() - t0)
-        self._publish_tracks(d, T, tracks, latency)
+        self._publish_tracks(d, T, tracks, latency, received)
 
     def _correct_follow(self, stamp: float, pixels: np.ndarray, T_base_cam: np.ndarray):
         """A follow pick in flight: the frame's lips against where the goal puts the target; a
@@ -1097,9 +1097,11 @@ class ControllerNode:
             parts.append(self.view_text)
         return "; ".join(parts)
 
-    def _publish_tracks(self, d: LipDetections, T_base_cam, tracks, latency):
+    def _publish_tracks(self, d: LipDetections, T_base_cam, tracks, latency, received: float = 0.0):
         cam = self.perception.camera
-        msg = TrackedBottleArray(header=d.header, perception_latency=latency)
+        # the stages' wall clocks: the detector's (0 where it did not measure them) and ours
+        msg = TrackedBottleArray(header=d.header, perception_latency=latency, image_received=d.received,
+                                 detections_sent=d.sent, detections_received=received)
         msg.header.frame_id = self.frame
         shown = []
         for t in tracks:
@@ -1117,6 +1119,7 @@ class ControllerNode:
                                              velocity=Vector3(*[float(x) if np.isfinite(x) else 0.0 for x in v]),
                                              last_seen=t.last_seen, u=float(uv[0]), v=float(uv[1]), hits=t.hits,
                                              off_plane=off))
+        msg.sent = time.time()
         self.pub_tracks.publish(msg)
         b = self.perception.belt
         if b is not None:

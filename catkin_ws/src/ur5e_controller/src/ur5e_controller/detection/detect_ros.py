@@ -4,7 +4,8 @@ Service ~get_poses (ur5e_station_msgs/GetPoses): an image in, the lips' pixel ce
 geometry_msgs/PoseArray (position.x, .y = u, v; position.z = score; header = the image's), as the
 original's detection service; success/message say what was wrong with a bad image.
 Topic ~detections (ur5e_station_msgs/LipDetections): with ~stream, every frame of ~image_topic,
-stamped with the image's stamp (streaming use; stale frames are dropped, not queued).
+stamped with the image's stamp (streaming use; stale frames are dropped, not queued), with the
+wall clock when the image arrived and when the lips were sent (the stages' latencies).
 
 Parameters: backend (onnx | ultralytics), weights (path; default the package's models/),
 refiner (default | none | a path: the second stage, backends.py), second_look (8: secondary cells the
@@ -14,6 +15,7 @@ refiner also crops per frame, refine.py; 0: none), threads (1), score_threshold
 from __future__ import annotations
 
 import threading
+import time
 
 import rospy
 from cv_bridge import CvBridge
@@ -66,14 +68,17 @@ class DetectionNode:
         return res
 
     def _on_image(self, msg):
+        received = time.time()  # wall clock: the stages' latencies (LipDetections.received)
         try:
             rgb, dets, latency = self._detect(msg)
         except (ImageError, DetectorError) as e:
             rospy.logwarn_throttle(5.0, "object_detect: skipping a frame: %s", e)
             return
-        out = LipDetections(header=msg.header, image_width=rgb.shape[1], image_height=rgb.shape[0], latency=latency)
+        out = LipDetections(header=msg.header, image_width=rgb.shape[1], image_height=rgb.shape[0], latency=latency,
+                            received=received)
         out.u, out.v = dets.centres[:, 0].tolist(), dets.centres[:, 1].tolist()
         out.width = (dets.boxes[:, 2] - dets.boxes[:, 0]).tolist()
         out.height = (dets.boxes[:, 3] - dets.boxes[:, 1]).tolist()
         out.score = dets.scores.tolist()
+        out.sent = time.time()
         self.pub.publish(out)
