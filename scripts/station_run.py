@@ -358,7 +358,8 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
                 predicted_time=q["predicted_time"] if sent else math.nan, horizon=q["horizon"] if sent else math.nan,
                 close_gripper_time=q["close_gripper_time"] if sent else math.nan,
                 track_age=q["track_age"], fresh_hits=q["fresh_hits"],
-                goal_predicted=world_xyz(q["goal_predicted"]) if sent and q["goal_predicted"] else None))
+                goal_predicted=world_xyz(q["goal_predicted"]) if sent and q["goal_predicted"] else None,
+                predictor=q["predictor"] if sent else ""))
         rec.passed = [(r["stamp"], r["track_id"], r["reason"]) for r in rows if r["kind"] == "passed"]
         rec.controller_starts = sum(r["kind"] == "start" for r in rows)
         with lock:

@@ -18,7 +18,7 @@ def test_rows_round_trip_with_types(tmp_path):
     log.write("start", 1.0, reason="controller started")
     log.write("attempt", 2.5, attempt=1, track_id=7, strategy="wait", pred_x=0.1, pred_y=-0.2, pred_z=0.9,
               predicted_time=4.25, horizon=1.75, close_gripper_time=4.5, frame="base", track_age=0.0667,
-              fresh_hits=5)
+              fresh_hits=5, predictor="arc: fallback: constant velocity (no fit yet)")
     log.write("result", 6.0, attempt=1, track_id=7, success=False, cause="grasp", reason='closed on "nothing", 0 mm')
     log.write("passed", 7.0, track_id=8, reason="not chosen")
     rows = PL.read(str(p))
@@ -28,6 +28,7 @@ def test_rows_round_trip_with_types(tmp_path):
     assert a["track_age"] == 0.0667 and a["fresh_hits"] == 5
     q = PL.pair_attempts(rows)[0]
     assert q["sent"] == 2.5 and q["track_age"] == 0.0667 and q["fresh_hits"] == 5
+    assert q["predictor"] == "arc: fallback: constant velocity (no fit yet)"  # a comma-free text cell
     assert r["success"] is False and r["reason"] == 'closed on "nothing", 0 mm' and math.isnan(r["pred_x"])
     with pytest.raises(ValueError, match="kind"):
         log.write("teleport", 1.0)
@@ -114,7 +115,7 @@ def test_a_log_from_before_the_last_columns_reads(tmp_path):
                  + "2.6,attempt,2,8,0,,,wait,0.1\n")   # a cut row: skipped
     rows = PL.read(str(p))
     assert len(rows) == 1 and rows[0]["track_id"] == 7 and rows[0]["frame"] == "base"
-    assert math.isnan(rows[0]["track_age"]) and math.isnan(rows[0]["fresh_hits"])
+    assert math.isnan(rows[0]["track_age"]) and math.isnan(rows[0]["fresh_hits"]) and rows[0]["predictor"] == ""
     q = PL.pair_attempts(rows)[0]   # unfinished: no result logged
     assert q["cause"] == "other" and math.isnan(q["track_age"]) and math.isnan(q["fresh_hits"])
 
@@ -144,7 +145,7 @@ def test_a_cut_inside_a_quoted_field_costs_only_its_own_line_and_is_counted(tmp_
     log.close()
     with open(p, "a") as f:
         f.write('3.0,result,1,7,0,grasp,"closed on nothing, then the power went\n')  # quote left open
-        f.write("4.0,passed,,8,,timing,,,,,,,,,,,\n")
+        f.write(",".join(["4.0", "passed", "", "8", "", "timing"] + [""] * (len(PL.COLUMNS) - 6)) + "\n")
         f.write("garbage line\n")
     log = PL.PickLog(str(p))
     log.write("passed", 5.0, track_id=9, reason='a "quoted"\nreason on two lines')

@@ -50,6 +50,12 @@ class PickGoal:
     velocity: Optional[np.ndarray] = None  # (3,) follow: the lip's velocity at `arrival`
 
 
+def _method(pred) -> str:
+    """A goal's prediction method for the pick log: the predictor's name, with the prediction's
+    status where it is not plain ("arc: fallback: constant velocity (no fit yet)")."""
+    return pred.method if pred.status == "ok" else f"{pred.method}: {pred.status}"
+
+
 class FollowCorrection:
     """Corrects a follow pick in flight from the frames the wrist camera takes while the arm moves
     towards the bottle (it still sees it then).
@@ -406,7 +412,7 @@ class PickPlanner:
         h = plan.t_grasp - now
         self.expected_horizon = h
         return PickGoal(track.id, np.asarray(a.position, float), plan.t_grasp, h, plan.t_grasp - start,
-                        max_duration=h + 0.5, close_gripper_time=0.0, method=a.method, strategy="follow",
+                        max_duration=h + 0.5, close_gripper_time=0.0, method=_method(a), strategy="follow",
                         velocity=v)
 
     def _wait_plan(self, q_now, where, what: str):
@@ -459,7 +465,7 @@ class PickPlanner:
             raise NoGoal("blocked", hit)
         # the arm must be at the grasp pose when the close starts (close - closing_time)
         return PickGoal(track.id, pos, arrival, h, plan.duration,
-                        max_duration=h - self.close_lead - 0.02, close_gripper_time=close, method=preds[-1].method)
+                        max_duration=h - self.close_lead - 0.02, close_gripper_time=close, method=_method(preds[-1]))
 
     def finger_hit(self, perception: Perception, track: Track, lip: np.ndarray, t_low: float,
                    t_close: float, step: float = 0.04) -> Optional[str]:

@@ -963,7 +963,7 @@ class ControllerNode:
             e.predicted_time, e.horizon, e.close_gripper_time = goal.arrival, goal.horizon, goal.close_gripper_time
             row.update(strategy=goal.strategy, pred_x=float(goal.lip[0]), pred_y=float(goal.lip[1]),
                        pred_z=float(goal.lip[2]), predicted_time=float(goal.arrival), horizon=float(goal.horizon),
-                       close_gripper_time=float(goal.close_gripper_time))
+                       close_gripper_time=float(goal.close_gripper_time), predictor=goal.method)
         elif seen is not None:
             (x, y, z), when = map(float, seen[0]), float(seen[1])
             e.predicted, e.predicted_time = Point(x, y, z), when

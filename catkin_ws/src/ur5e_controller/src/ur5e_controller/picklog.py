@@ -21,7 +21,8 @@ Rows (column `kind`):
              sim time it is predicted there, the horizon, the close time, the strategy, and what
              the camera had of the target then: track_age (s from its last detection to the
              newest frame), fresh_hits (its detections since the camera came back from the
-             last pick)
+             last pick), predictor (the prediction's method, and its status where it was a
+             fallback: "arc: fallback: constant velocity (...)")
     result   how the attempt ended: success (as the controller saw it), cause, reason; also a
              refusal before any goal was sent (attempt columns then empty)
     correction  a follow pick corrected in flight from the wrist camera (after its attempt row,
@@ -43,7 +44,7 @@ from typing import Dict, Iterable, List, Optional
 
 COLUMNS = ("stamp", "kind", "attempt", "track_id", "success", "cause", "reason", "strategy",
            "pred_x", "pred_y", "pred_z", "predicted_time", "horizon", "close_gripper_time", "frame",
-           "track_age", "fresh_hits")
+           "track_age", "fresh_hits", "predictor")
 KINDS = ("start", "attempt", "result", "passed", "note", "correction")
 FIRST_COLUMNS = 15  # a log's header has at least these (logs from before track_age, fresh_hits were added)
 
@@ -172,7 +173,7 @@ class PickLog:
 def _parse(row: Dict[str, str]) -> Dict:
     out: Dict = {}
     for k, v in row.items():
-        if k in ("kind", "cause", "reason", "strategy", "frame"):
+        if k in ("kind", "cause", "reason", "strategy", "frame", "predictor"):
             out[k] = v or ""
         elif k in ("attempt", "track_id"):
             out[k] = int(v) if v else None
@@ -259,7 +260,7 @@ def _paired(a: Optional[Dict], r: Dict, success, cause: str, reason: str) -> Dic
             "goal_predicted": goal if c is not None else None,
             "predicted_time": src["predicted_time"], "horizon": src["horizon"],
             "close_gripper_time": src["close_gripper_time"], "frame": src["frame"],
-            "track_age": src["track_age"], "fresh_hits": src["fresh_hits"]}
+            "track_age": src["track_age"], "fresh_hits": src["fresh_hits"], "predictor": src["predictor"]}
 
 
 def _unfinished(a: Dict) -> Dict:

@@ -75,6 +75,7 @@ class Pick:
     track_age: float = math.nan      # s from the target's last detection to the newest frame, at the goal
     fresh_hits: float = math.nan     # the target's detections since the camera came back from the last pick
     goal_predicted: Optional[np.ndarray] = None  # (3,) world: the goal's prediction, where a follow was corrected
+    predictor: str = ""              # the goal's prediction method (and its status where it fell back)
 
 
 @dataclass
@@ -337,6 +338,7 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
                      else [round(float(c) * 1e3, 2) for c in goal_err],
                      "track_age": None if math.isnan(p.track_age) else round(p.track_age, 3),
                      "fresh_hits": None if math.isnan(p.fresh_hits) else int(p.fresh_hits),
+                     "predictor": p.predictor or None,
                      "binned_bottle": binned[0] if ok else None})
     # every spawned bottle that is not in the bin: why
     missed: Dict[str, int] = {}
@@ -408,6 +410,12 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
         k = passed_class(why)
         passed[k] = passed.get(k, 0) + 1
     sent = [p for p in picks if p.sent is not None]
+    by_predictor: Dict[str, Dict[str, int]] = {}  # the goals by the prediction they were made from
+    for r in rows:
+        if r["sent"] is not None:
+            c = by_predictor.setdefault(r["predictor"] or "unknown", {"goals": 0, "successes": 0})
+            c["goals"] += 1
+            c["successes"] += int(bool(r["success"]))
     lat = [f.latency for f in rec.frames]
     report = {
         "attempts": attempts,
@@ -420,6 +428,7 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
         "bottles_on_belt_at_end": on_belt_at_end,
         "bottles_missed": {"total": int(sum(missed.values())), "reasons": dict(sorted(missed.items()))},
         "misses_by_cause": causes,
+        "goals_by_predictor": dict(sorted(by_predictor.items())),
         "bottles_unaccounted": audit["unaccounted"],
         "dropped_outside_bin": audit["dropped_outside_bin"],
         "audit": audit,
