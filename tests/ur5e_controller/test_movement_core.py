@@ -49,11 +49,15 @@ def test_good_goals_pass_and_timed_ones_are_known():
 def test_the_waiting_pick_closes_its_closing_time_early_and_refuses_a_late_arrival():
     assert wait_close_time(pick(), 0.85, NOW, 1.5) == pytest.approx(NOW + 3.0 - 0.85)
     assert wait_close_time(pick(close_gripper_time=0.0), 0.85, NOW, 1.5) == pytest.approx(NOW + 1.5)
-    with pytest.raises(Aborted, match="after the gripper has to start closing") as e:
+    with pytest.raises(Aborted, match="more than 0.00 s after the gripper has to start closing") as e:
         wait_close_time(pick(), 0.85, NOW, 2.5)
     assert e.value.cause == "timing"
     with pytest.raises(Aborted, match="more than max_duration"):
         wait_close_time(pick(max_duration=1.0), 0.85, NOW, 1.5)
+    # grasp.close_overlap: the close may start up to that long before the arm arrives, no longer
+    assert wait_close_time(pick(), 0.85, NOW, 2.4, overlap=0.3) == pytest.approx(NOW + 3.0 - 0.85)
+    with pytest.raises(Aborted, match="more than 0.30 s after the gripper has to start closing"):
+        wait_close_time(pick(), 0.85, NOW, 2.5, overlap=0.3)
 
 
 def test_a_protective_stop_stops_everything_until_the_program_runs_again():

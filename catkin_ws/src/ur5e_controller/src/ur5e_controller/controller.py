@@ -363,9 +363,24 @@ class PickPlanner:
 
     @property
     def close_lead(self) -> float:
-        """s from the start of the close to the pads touching a centred lip: the arm must be at the
-        grasp pose by then (the movement server refuses a close that starts before it arrives)."""
+        """s from the start of the close to the pads touching a centred lip."""
         return self.closing_time - self.contact_lead
+
+    @property
+    def close_overlap(self) -> float:
+        """s the close may start before the arm reaches the grasp pose (motion.yaml
+        grasp.close_overlap, at most what leaves the lip close_clearance each side on arrival; the
+        movement server allows the same)."""
+        cfg = getattr(self.planner, "cfg", None)
+        if cfg is None or not hasattr(cfg, "wait_close_overlap"):
+            return 0.0
+        return float(cfg.wait_close_overlap(self.stroke, self.closing_time, self.lip_d))
+
+    @property
+    def arrival_lead(self) -> float:
+        """s from the arm reaching the grasp pose to the pads touching the lip: the close's lead
+        less the part of it spent on the descent's end."""
+        return self.close_lead - self.close_overlap
 
     def goal(self, perception: Perception, track: Track, now: float, q_now: Sequence[float]) -> PickGoal:
         if not perception.ready:
@@ -430,12 +445,12 @@ class PickPlanner:
                 plan = self.planner.plan_pick(q_now, pos)
             except PlanningError as e:
                 raise NoGoal("reach", f"{what} at {np.round(pos, 3).tolist()}: {e}") from e
-            need = plan.duration + self.margin + self.close_lead
+            need = plan.duration + self.margin + self.arrival_lead
             if self.fixed_horizon > 0 or abs(need - h) < 0.03:
                 break
             h = need
-        if self.fixed_horizon > 0 and plan.duration + 0.1 + self.close_lead > h:
-            raise NoGoal("timing", f"the motion takes {plan.duration:.2f} s and the close {self.close_lead:.2f} s, "
+        if self.fixed_horizon > 0 and plan.duration + 0.1 + self.arrival_lead > h:
+            raise NoGoal("timing", f"the motion takes {plan.duration:.2f} s and the close {self.arrival_lead:.2f} s more, "
                                    f"more than the fixed horizon {h:.2f} s")
         if h > self.max_horizon:
             raise NoGoal("timing", f"horizon {h:.2f} s is beyond {self.max_horizon} s")
@@ -463,9 +478,9 @@ class PickPlanner:
                               close - self.closing_time)
         if hit is not None:
             raise NoGoal("blocked", hit)
-        # the arm must be at the grasp pose when the close starts (close - closing_time)
+        # the arm must be at the grasp pose at most close_overlap after the close starts (close - closing_time)
         return PickGoal(track.id, pos, arrival, h, plan.duration,
-                        max_duration=h - self.close_lead - 0.02, close_gripper_time=close, method=_method(preds[-1]))
+                        max_duration=h - self.arrival_lead - 0.02, close_gripper_time=close, method=_method(preds[-1]))
 
     def finger_hit(self, perception: Perception, track: Track, lip: np.ndarray, t_low: float,
                    t_close: float, step: float = 0.04) -> Optional[str]:

@@ -90,17 +90,19 @@ def check_goal(g: Goal, now: float, closing_time: float, max_wait: float) -> Opt
     return None
 
 
-def wait_close_time(g: Goal, closing_time: float, t0: float, duration: float) -> float:
+def wait_close_time(g: Goal, closing_time: float, t0: float, duration: float, overlap: float = 0.0) -> float:
     """The sim time the waiting pick sends its close: close_gripper_time minus the gripper's
-    closing time (close_gripper_time 0: on arrival, a bottle standing still). Aborted where the
-    motion is longer than max_duration or arrives after the close must start."""
+    closing time (close_gripper_time 0: on arrival, a bottle standing still). The close may start
+    up to `overlap` s before the arm reaches the point (motion.yaml grasp.close_overlap: the
+    fingers still closing from open at the descent's end). Aborted where the motion is longer
+    than max_duration or arrives more than `overlap` after the close must start."""
     if duration > g.max_duration:
         raise Aborted(f"the motion to the point takes {duration:.3f} s, more than max_duration {g.max_duration:.3f} s",
                       "timing")
     t_close = g.close_gripper_time - closing_time if g.close_gripper_time != 0.0 else t0 + duration
-    if t0 + duration > t_close + 1e-3:
-        raise Aborted(f"the arm would reach the point at {t0 + duration:.3f} s, after the gripper has to start "
-                      f"closing ({t_close:.3f} s)", "timing")
+    if t0 + duration > t_close + overlap + 1e-3:
+        raise Aborted(f"the arm would reach the point at {t0 + duration:.3f} s, more than {overlap:.2f} s after the "
+                      f"gripper has to start closing ({t_close:.3f} s)", "timing")
     return t_close
 
 

@@ -830,7 +830,10 @@ class MovementServer:
                 raise Aborted(f"no pick plan: {e}", "reach") from e
             res.planned_duration = plan.duration
             self._feedback(gh, MovementFeedback.PLANNED)
-            t_close = wait_close_time(g, self.closing_time, t0, plan.duration)
+            # the close may start during the descent's end (motion.yaml grasp.close_overlap, bounded
+            # so the closing fingers still leave the lip close_clearance each side on arrival)
+            overlap = self.cfg.wait_close_overlap(self.open_gap, self.closing_time, self.lip_diameter)
+            t_close = wait_close_time(g, self.closing_time, t0, plan.duration, overlap)
             sent = {"close": False}
 
             def tick():

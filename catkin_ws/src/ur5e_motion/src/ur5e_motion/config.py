@@ -97,6 +97,8 @@ class MotionConfig:
     tcp_link: str = "gripper_tcp"
     # the cycle after the close and after the release (motion.yaml grasp.home_after_pick, place.*)
     home_after_pick: bool = False
+    close_overlap: float = 0.0     # s the waiting grasp's close may start before the arm reaches the grasp pose
+    close_clearance: float = 0.010  # m each side of the lip the closing fingers leave on arrival (close_overlap)
     place_lift_height: float = 0.0
     release_radius: float = 0.0
     release_free_delay: float = 0.08
@@ -129,6 +131,8 @@ class MotionConfig:
                 planning_frame=m.get("planning_frame", "base"),
                 tcp_link=m.get("tcp_link", "gripper_tcp"),
                 home_after_pick=bool(m["grasp"].get("home_after_pick", False)),
+                close_overlap=float(m["grasp"].get("close_overlap", 0.0)),
+                close_clearance=float(m["grasp"].get("close_clearance", 0.010)),
                 place_lift_height=float(m["place"].get("lift_height", 0.0)),
                 release_radius=float(m["place"].get("release_radius", 0.0)),
                 release_free_delay=float(m["place"].get("release_free_delay", 0.08)),
@@ -148,7 +152,18 @@ class MotionConfig:
             v = getattr(cfg, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise MotionError(f"{motion}: place.{name.replace('place_', '')} must be finite and >= 0, got {v}")
+        for name in ("close_overlap", "close_clearance"):
+            v = getattr(cfg, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise MotionError(f"{motion}: grasp.{name} must be finite and >= 0, got {v}")
         return cfg
+
+    def wait_close_overlap(self, stroke: float, closing_time: float, lip_diameter: float) -> float:
+        """s the waiting grasp's close may start before the arm arrives: close_overlap, at most
+        what leaves the lip close_clearance each side on arrival (gripper_timing.close_overlap_limit)."""
+        from .gripper_timing import close_overlap_limit
+        return min(self.close_overlap, close_overlap_limit(self.gripper_open_gap, stroke, closing_time, lip_diameter,
+                                                           self.close_clearance))
 
     def tool_transform(self) -> np.ndarray:
         """tool0 -> TCP, shape (4, 4)."""

@@ -70,6 +70,18 @@ class GripperSpec:
         return self.catch_window * self.stroke / (self.closing_time * self.lip_diameter)
 
 
+def close_overlap_limit(open_gap: float, stroke: float, closing_time: float, lip_diameter: float,
+                        clearance: float) -> float:
+    """The longest time (s) a waiting grasp's close may start before the arm reaches the grasp
+    pose: the fingers, closing at the full stroke's speed (stroke / closing_time) from open_gap,
+    must still leave the lip `clearance` on each side when the arm arrives, so that the pads come
+    down around the lip and not onto it. 0 where even the open gap leaves no such room."""
+    if not (stroke > 0 and closing_time > 0):
+        raise ValueError("need a positive stroke and closing time")
+    room = open_gap - lip_diameter - 2.0 * clearance
+    return max(0.0, room * closing_time / stroke)
+
+
 #: the four grippers of the original's tables
 ORIGINAL_GRIPPERS: List[GripperSpec] = [
     GripperSpec("Robotiq 2F-85", 0.085, 0.85, 0.020),
