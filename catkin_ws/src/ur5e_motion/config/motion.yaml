@@ -18,7 +18,7 @@ grasp:
   hold_max_gap: 0.045                # m: fingers at rest between the two hold a bottle (lips 20-30 mm);
                                      # wider is open (the place leaves release_gap)
   close_overlap: 0.30                # s the waiting grasp's close may start before the arm reaches the grasp pose: the
-                                     # fingers close from open during the descent's end (at the 2F-85's 100 mm/s they are
+                                     # fingers close from open during the 8 cm descent (at the 2F-85's 100 mm/s they are
                                      # still 55 mm apart on arrival, the lip 20 mm); the controller keeps the gap on
                                      # arrival >= lip + 2 x close_clearance (MotionConfig.wait_close_overlap); 0: close on
                                      # arrival (the original)
