@@ -70,14 +70,13 @@ def test_pick_goal_times_the_close_for_the_gripper_and_predicts_the_lip(seen, pl
     assert tracks, "some bottle is reachable"
     t = tracks[0]
     g = picker.goal(per, t, now, q)
-    # the horizon is the planner's own estimate: plan + margin + the close's lead to contact, less
-    # the part of the close spent on the descent's end (motion.yaml grasp.close_overlap 0.30 s:
-    # the fingers, at 100 mm/s from 85 mm, still leave the 20 mm lip 17.5 mm each side)
-    assert picker.close_overlap == pytest.approx(0.30)
-    assert g.horizon == pytest.approx(g.planned_duration + 0.35 + picker.close_lead - 0.30, abs=0.05)
+    # the horizon is the planner's own estimate: plan + margin + the close's lead to contact
+    # (motion.yaml grasp.close_overlap 0: none of the close is spent on the descent's end)
+    assert picker.close_overlap == 0.0
+    assert g.horizon == pytest.approx(g.planned_duration + 0.35 + picker.close_lead, abs=0.05)
     assert g.arrival == pytest.approx(now + g.horizon)
-    # the movement server's rule: the close starts at most close_overlap before the arm is there
-    assert g.close_gripper_time - CLOSING >= now + g.planned_duration - 0.30 - 1e-6
+    # the movement server's rule: the close starts (close_gripper_time - closing) after the arm is there
+    assert g.close_gripper_time - CLOSING >= now + g.planned_duration - 1e-6
     assert g.max_duration >= g.planned_duration
     # contact-centred: the pads (85 mm stroke) touch the 20 mm lip at the predicted arrival
     t_contact = (g.close_gripper_time - CLOSING) + CLOSING * (0.085 - 0.020) / 0.085
@@ -600,12 +599,16 @@ def test_a_fallen_bottle_is_told_by_its_motion_and_never_picked(planner):
     assert led.passed(fallen.id, 0.0, now).key == "off_plane"
 
 
-def test_without_the_overlap_the_close_starts_once_the_arm_is_there_and_the_gap_bounds_it(seen, planner):
+def test_with_the_overlap_the_close_starts_during_the_descent_and_the_gap_bounds_it(seen, planner):
+    """grasp.close_overlap 0.30 s: the fingers, at 100 mm/s from 85 mm, still leave the 20 mm lip
+    17.5 mm each side on arrival; the same bottle is met 0.30 s sooner."""
     import dataclasses
     scene, per, now = seen
     q = MCFG.home_joints
-    plain = MotionPlanner(planner.kin, planner.limits, dataclasses.replace(MCFG, close_overlap=0.0), T_W_BASE, None)
-    picker0, picker = PickPlanner(plain, CLOSING, margin=0.35), PickPlanner(planner, CLOSING, margin=0.35)
+    ocfg = dataclasses.replace(MCFG, close_overlap=0.30)
+    over = MotionPlanner(planner.kin, planner.limits, ocfg, T_W_BASE, None)
+    picker0, picker = PickPlanner(planner, CLOSING, margin=0.35), PickPlanner(over, CLOSING, margin=0.35)
+    assert picker.close_overlap == pytest.approx(0.30)
     assert picker0.close_overlap == 0.0 and picker0.arrival_lead == pytest.approx(picker0.close_lead)
     t = [t for t in per.confirmed() if picker.reachable(per.predict(t, now + 2.5).position, q)][0]
     g0 = picker0.goal(per, t, now, q)
@@ -614,7 +617,9 @@ def test_without_the_overlap_the_close_starts_once_the_arm_is_there_and_the_gap_
     # the overlap's saving is the whole cycle's: the same bottle is met 0.30 s sooner
     g = picker.goal(per, t, now, q)
     assert g0.horizon - g.horizon == pytest.approx(0.30, abs=0.05)
+    # the movement server's rule: the close starts at most close_overlap before the arm is there
+    assert g.close_gripper_time - CLOSING >= now + g.planned_duration - 0.30 - 1e-6
     # a faster gripper closes the gap sooner: the overlap shrinks so the lip keeps its clearance
-    fast = PickPlanner(planner, 0.40, margin=0.35)
-    gap_on_arrival = MCFG.gripper_open_gap - 0.085 / 0.40 * fast.close_overlap
-    assert fast.close_overlap < 0.30 and gap_on_arrival == pytest.approx(0.020 + 2 * MCFG.close_clearance)
+    fast = PickPlanner(over, 0.40, margin=0.35)
+    gap_on_arrival = ocfg.gripper_open_gap - 0.085 / 0.40 * fast.close_overlap
+    assert fast.close_overlap < 0.30 and gap_on_arrival == pytest.approx(0.020 + 2 * ocfg.close_clearance)
