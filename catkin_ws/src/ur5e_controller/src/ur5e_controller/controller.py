@@ -32,6 +32,7 @@ import numpy as np
 from .adapt import PassLedger, reason
 from .tracking import CameraModel, Track
 from .tracking import config as tcfg
+from .tracking.prediction import OK
 
 CONFIRMED_STATES = ("confirmed", "coasting", "out_of_view")
 
@@ -53,7 +54,7 @@ class PickGoal:
 def _method(pred) -> str:
     """A goal's prediction method for the pick log: the predictor's name, with the prediction's
     status where it is not plain ("arc: fallback: constant velocity (no fit yet)")."""
-    return pred.method if pred.status == "ok" else f"{pred.method}: {pred.status}"
+    return pred.method if pred.status == OK else f"{pred.method}: {pred.status}"
 
 
 class FollowCorrection:
