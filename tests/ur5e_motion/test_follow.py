@@ -136,7 +136,8 @@ def test_match_mode_moves_the_tcp_with_the_bottle_from_matching_to_the_lift(plan
     lead = tcp[0] - bottle[0]  # at the start the TCP waits ahead (downstream) of the bottle
     assert lead[0] == pytest.approx(plan.lead, abs=1e-6) and plan.lead == pytest.approx(speed * T_m / 2)
     above = (tf >= plan.t_matched - 1e-9) & (tf <= plan.t_lift + MATCH.lift_time + 1e-9)
-    assert np.max(np.linalg.norm((tcp - bottle)[above][:, :2], axis=1)) < 1e-3
+    assert np.max(np.abs((tcp - bottle)[above][:, 0])) < 1e-3  # along the belt, with the bottle
+    assert np.max(np.abs((tcp - bottle)[above & (tf <= plan.t_lift + 1e-9)][:, 1])) < 1e-3
     i = np.argmin(np.abs(tf - plan.t_matched))
     assert tcp[i][2] == pytest.approx(LIP_Z - CFG.grasp_depth + MATCH.approach_height, abs=1e-6)
     hold = (tf >= plan.t_grasp - 1e-9) & (tf <= plan.t_lift + 1e-9)
@@ -148,7 +149,9 @@ def test_match_mode_moves_the_tcp_with_the_bottle_from_matching_to_the_lift(plan
     # lifted at the end, moving along the belt only (downstream), never back
     assert tcp[-1][2] == pytest.approx(LIP_Z - CFG.grasp_depth + MATCH.lift_height, abs=1e-6)
     assert np.all(np.diff(tcp[:, 0]) >= -1e-9)
-    np.testing.assert_allclose(tcp[:, 1], BELT_Y, atol=1e-6)
+    # the lift moves lift_aside across the belt towards the arm's base (world -y), then stays
+    np.testing.assert_allclose(tcp[tf <= plan.t_lift + 1e-9][:, 1], BELT_Y, atol=1e-6)
+    np.testing.assert_allclose(tcp[tf >= plan.t_lift + MATCH.lift_time - 1e-9][:, 1], BELT_Y - MATCH.lift_aside, atol=1e-6)
     assert plan.follow_length == pytest.approx(tcp[-1][0] - tcp[0][0], abs=1e-6)
 
 
@@ -216,7 +219,8 @@ def test_intercept_mode_meets_the_bottle_moving_with_it(planner, speed, x0):
         np.testing.assert_allclose(np.abs(R[:, 0]), [0, 1, 0], atol=1e-9)
     bottle = np.array([p_b(t) for t in tf])
     above = tf <= plan.t_lift + FCFG.lift_time + 1e-9
-    assert np.max(np.linalg.norm((tcp - bottle)[above][:, :2], axis=1)) < 1e-3
+    # moving with the bottle along the belt until the lift's end (the stop after it)
+    assert np.max(np.abs((tcp - bottle)[above][:, 0])) < 1e-3
     hold = (tf >= plan.t_grasp - 1e-9) & (tf <= plan.t_lift + 1e-9)
     assert hold.sum() > 10
     assert np.max(np.linalg.norm(tcp[hold] - (bottle[hold] - depth), axis=1)) < 1e-3
@@ -225,7 +229,14 @@ def test_intercept_mode_meets_the_bottle_moving_with_it(planner, speed, x0):
     np.testing.assert_allclose(vel, np.repeat(v_w[None], len(vel), 0), atol=0.01 * speed)
     assert tcp[-1][2] == pytest.approx(LIP_Z - CFG.grasp_depth + FCFG.lift_height, abs=1e-6)
     assert np.all(np.diff(tcp[:, 0]) >= -1e-9)
-    np.testing.assert_allclose(tcp[:, 1], BELT_Y, atol=1e-6)
+    # across the belt: on its line until the lift, then lift_aside towards the arm's base
+    # (world -y) by the lift's end, before the stop: the next bottle passes beside the held one
+    lifting = tf > plan.t_lift + 1e-9
+    np.testing.assert_allclose(tcp[~lifting][:, 1], BELT_Y, atol=1e-6)
+    assert FCFG.lift_aside >= 2 * 0.02 + 2 * 0.02, "two body radii and two lateral jitters (the bottle's 0.02 m each)"
+    assert np.all(np.diff(tcp[:, 1]) <= 1e-9)
+    stopping = tf >= plan.t_lift + FCFG.lift_time - 1e-9
+    np.testing.assert_allclose(tcp[stopping][:, 1], BELT_Y - FCFG.lift_aside, atol=1e-6)
     assert plan.follow_length == pytest.approx(tcp[-1][0] - tcp[0][0], abs=1e-6)
 
 

@@ -75,8 +75,16 @@ follow:                              # picking while moving with the bottle (ur5
                                      # (20 mm below the TCP) 2 mm below the lip's top, either side of it; 0.04 in 0.2 s: accelerations too high
   descend_time: 0.20                 # s, smooth descent to the grasp pose, moving with the bottle
   hold_margin: 0.10                  # s held at the grasp pose after the pads touch the lip (the grip builds), then lifted
-  lift_time: 0.35                    # s, smooth rise, still moving with the bottle (0.25 with lift_height 0.06: accelerations too high)
+  lift_time: 0.45                    # s, smooth rise, still moving with the bottle (0.25 with lift_height 0.06: accelerations too high;
+                                     # 0.35 with lift_aside 0.09: the elbow beyond its limit at 0.3 m/s far upstream)
   lift_height: 0.06                  # above the grasp pose (null: grasp.lift_height); the home motion then lifts further
+  lift_aside: 0.09                   # m across the belt towards the arm's base during the lift (still moving with the bottle
+                                     # along it), before the stop: the held bottle hangs 6 cm above the belt among its
+                                     # neighbours' bodies, and while the arm slows the next bottle gains |v|^2 / (2 acceleration)
+                                     # on it (12.5 cm at 0.5 m/s): straight up (0) it ran into the held bottle and toppled,
+                                     # with the ones behind it (348 bottles in 300 s of auto_0.50.yaml, 2026-12-24). 0.09: two
+                                     # body radii (0.02) and two lateral jitters (0.02) and 1 cm; it shortens the reach's
+                                     # need (the table above: +0.02-0.04 m at 0.2-0.5 m/s by a plan_follow scan from home)
   approach_gap: 0.05                 # m, the fingers' gap during the approach (null: fully open); the close is timed so the pads
                                      # reach the lip contact_delay after the grasp pose: only the last ~30 mm of the stroke is left
   contact_delay: 0.05                # s after the TCP reaches the grasp pose that the pads touch the lip (with approach_gap)

@@ -20,6 +20,8 @@ t_s the start of the follow, there are two modes (FollowConfig.mode):
   hold      still moving with it at the grasp pose: the gripper closes (sent at t_grasp), for
             its closing time plus a margin
   lift      moving with it, up by lift_height (the bottle leaves the belt at the belt's speed)
+            and lift_aside across the belt towards the arm's base, so that the next bottle,
+            which gains on the held one while the arm stops, passes beside it
   stop      at lift height the speed ramps down to 0 (a quintic over T = |v| / acceleration),
             the arm ends at rest
   The joints' acceleration at t_s is the follow path's (the IK's second difference along
@@ -115,6 +117,10 @@ class FollowConfig:
     descend_time / lift_time: the smooth (quintic) descent to / rise from the grasp pose.
     hold_margin: held at the grasp pose for the gripper's closing time plus this, then lifted.
     lift_height: risen this far above the grasp pose; None: motion.yaml's grasp.lift_height.
+    lift_aside: moved this far across the belt, towards the arm's base, during the lift (still
+        moving with the bottle along it), so that the stop after it does not meet the next
+        bottle: the held bottle hangs among its neighbours' bodies at lift height, and while the
+        arm slows the next one gains |v|^2 / (2 acceleration) on it. 0: straight up.
     approach_gap: m, the fingers' gap during the approach (set before it; the place leaves
         release_gap); None: fully open. The close is then timed so the pads reach the lip
         contact_delay s after the TCP reaches the grasp pose (close_timing): the stroke left is
@@ -130,8 +136,9 @@ class FollowConfig:
     approach_height: Optional[float] = 0.03
     descend_time: float = 0.20
     hold_margin: float = 0.10
-    lift_time: float = 0.35
+    lift_time: float = 0.45
     lift_height: Optional[float] = 0.06
+    lift_aside: float = 0.09
     approach_gap: Optional[float] = 0.05
     contact_delay: float = 0.05
     start_margin: float = 0.05
@@ -150,8 +157,8 @@ class FollowConfig:
                 raise MotionError(f"follow.{f.name} must be a finite number, got {v!r}")
         if self.acceleration <= 0 or self.dt <= 0 or self.descend_time <= 0 or self.lift_time <= 0:
             raise MotionError("follow: acceleration, descend_time, lift_time and dt must be positive")
-        if self.hold_margin < 0 or self.start_margin < 0 or self.contact_delay < 0:
-            raise MotionError("follow: hold_margin, start_margin and contact_delay must not be negative")
+        if self.hold_margin < 0 or self.start_margin < 0 or self.contact_delay < 0 or self.lift_aside < 0:
+            raise MotionError("follow: hold_margin, start_margin, contact_delay and lift_aside must not be negative")
         if self.approach_gap is not None and self.approach_gap <= 2.0 * LIP_CLEARANCE:
             raise MotionError(f"follow.approach_gap must be more than {2000 * LIP_CLEARANCE:.0f} mm (a lip and its "
                               f"clearance between the pads), got {self.approach_gap}")
@@ -271,11 +278,11 @@ class _Path:
     FOLLOW = ("descend", "hold", "lift", "stop")
 
     def __init__(self, speed: float, T_m: float, names: Sequence[str], durations: Sequence[float],
-                 h_approach: float, h_lift: float):
+                 h_approach: float, h_lift: float, aside: float = 0.0):
         self.speed, self.T_m = speed, T_m
         self.names, self.d = list(names), list(durations)
         self.b = np.concatenate([[0.0], np.cumsum(self.d)])
-        self.h_approach, self.h_lift = h_approach, h_lift
+        self.h_approach, self.h_lift, self.d_aside = h_approach, h_lift, aside
         self.ramp_in = self.names[0] == "match"
         self.x_ramp = speed * T_m * float(_smooth_integral(1.0))  # distance of one speed ramp
         self.lead = speed * T_m - self.x_ramp if self.ramp_in else 0.0
@@ -303,6 +310,11 @@ class _Path:
         h = np.where(tau > t_h, 0.0, h)
         h = np.where(tau > t_l, self.h_lift * _smooth((tau - t_l) / (self.start_of("stop") - t_l)), h)
         return h
+
+    def aside(self, tau: np.ndarray) -> np.ndarray:
+        """Distance moved across the belt (towards the arm): during the lift, then kept."""
+        t_l, t_stop = self.start_of("lift"), self.start_of("stop")
+        return self.d_aside * _smooth(np.clip((tau - t_l) / (t_stop - t_l), 0.0, 1.0))
 
     def grid(self, dt: float) -> np.ndarray:
         """Sample times: each phase's own grid, so the phase boundaries are samples."""
@@ -359,7 +371,7 @@ def plan_follow(planner: MotionPlanner, q_now: Sequence[float], lip: Sequence[fl
                             "takes over from a moving arm")
     names = _Path.FOLLOW if intercept else ("match",) + _Path.FOLLOW
     durations = [cfg.descend_time, closing_time + cfg.hold_margin, cfg.lift_time, T_m]
-    path = _Path(speed, T_m, names, durations if intercept else [T_m] + durations, h_app, h_lift)
+    path = _Path(speed, T_m, names, durations if intercept else [T_m] + durations, h_app, h_lift, cfg.lift_aside)
     grasp0 = lip - up * mc.grasp_depth            # the grasp point at lip_time
     t_to_grasp = path.start_of("hold")             # from t_s
 
@@ -376,6 +388,13 @@ def plan_follow(planner: MotionPlanner, q_now: Sequence[float], lip: Sequence[fl
     tau = path.grid(cfg.dt)
     # the TCP on the follow path, relative to its start point at grasp height
     offsets = vhat[None] * path.along(tau)[:, None] + up[None] * path.height(tau)[:, None]
+    if cfg.lift_aside > 0:
+        # across the belt towards the arm's base (the planning frame's origin), horizontal
+        g = grasp0 - up * float(grasp0 @ up)
+        side = -(g - vhat * float(g @ vhat))
+        n = float(np.linalg.norm(side))
+        side = side / n if n > 1e-6 else np.cross(up, vhat)
+        offsets = offsets + side[None] * path.aside(tau)[:, None]
     open_gap = mc.gripper_open_gap
     approach_gap = cfg.pads_gap(open_gap)
     horizon = max_duration if max_duration is not None else START_HORIZON
