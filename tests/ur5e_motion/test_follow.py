@@ -322,6 +322,32 @@ def test_the_vertical_part_of_the_velocity_is_ignored(planner):
     np.testing.assert_allclose(b.velocity, v, atol=1e-12)
 
 
+def test_a_follow_ends_where_the_lift_after_it_fits(planner, monkeypatch):
+    """At 0.5 m/s a bottle at -0.58 m is followed to world x = 0.67, where straight up leaves the
+    reach: the lift after it goes up and LIFT_RETREAT towards the base instead (away from the
+    bottles coming; going home directly from low down swept the held bottle through them). A
+    follow whose end admits no lift at all is refused, naming it."""
+    from ur5e_motion.planner import LIFT_RETREAT
+    plan, *_ = follow(planner, -0.58, 0.50)
+    q = plan.trajectory.q[-1]
+    lift = planner.plan_lift(q, CFG.gripper_open_gap)
+    a, b = tcp_world(planner, q)[0], tcp_world(planner, lift.final)[0]
+    assert b[2] - a[2] == pytest.approx(CFG.lift_height, abs=1e-6)
+    assert a[1] - b[1] == pytest.approx(LIP_RETREAT_Y(LIFT_RETREAT, a), abs=2e-3), "towards the base"
+    with pytest.raises(PlanningError):
+        planner.line(q, planner.kin.fk(q)[:3, 3] + planner.up * CFG.lift_height, "lift", CFG.gripper_open_gap)
+    monkeypatch.setattr(planner, "plan_lift", lambda *a, **k: (_ for _ in ()).throw(PlanningError("no line")))
+    with pytest.raises(PlanningError, match="the lift from its end does not fit"):
+        follow(planner, -0.80, 0.50)
+
+
+def LIP_RETREAT_Y(d, p_world):
+    """The world y a horizontal retreat of d m towards the base (at world x, y = 0) takes off."""
+    base = to_world(np.zeros(3))
+    g = (p_world - base)[:2]
+    return d * g[1] / np.linalg.norm(g)
+
+
 def test_a_bottle_out_of_reach_is_refused_with_the_reason(planner):
     with pytest.raises(PlanningError, match="out of reach"):   # a belt 1.5 m to the side
         plan_follow(planner, CFG.home_joints, to_plan([-0.3, 1.5, LIP_Z]), NOW,

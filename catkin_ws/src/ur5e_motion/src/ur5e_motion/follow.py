@@ -424,6 +424,15 @@ def plan_follow(planner: MotionPlanner, q_now: Sequence[float], lip: Sequence[fl
             P = (start_point(t_s) - up * h_app)[None] + offsets
             qs, qd, qdd = _sample(planner, P, tau, q_start, path.b, names, speed,
                                   (qd_start, qdd_start) if intercept else None)
+            # the movement server lifts from the follow's end (held or not; plan_lift: straight up,
+            # else up and towards the base); where neither fits it would go home directly, the held
+            # bottle low across the belt's line through the bottles coming (auto_0.50.yaml,
+            # 2026-12-25: the 6th to 12th bottle upstream of each pick toppled). A later start ends
+            # further downstream: no retry
+            try:
+                planner.plan_lift(qs[-1], open_gap)
+            except PlanningError as e:
+                raise _Final(f"follow (stop): the lift from its end does not fit ({e})") from None
             if intercept:  # ending at t_s moving with the bottle; checked but for collisions
                 approach = _intercepting_approach(planner, q_now, q_start, qd_start, qdd_start, t_s - now,
                                                   start_point(t_s), vhat, h_app, approach_gap, qd_now, qdd_now)

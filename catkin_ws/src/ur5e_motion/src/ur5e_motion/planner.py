@@ -36,6 +36,9 @@ class PickPlan:
         return self.trajectory.duration
 
 
+#: m towards the arm's base of the lift where straight up does not fit (MotionPlanner.plan_lift)
+LIFT_RETREAT = 0.10
+
 class MotionPlanner:
     """Args:
         kin: kinematics with the TCP as tool (cfg.tool_transform()).
@@ -107,9 +110,24 @@ class MotionPlanner:
 
     def plan_lift(self, q0: Sequence[float], gap: Optional[float] = None, height: Optional[float] = None,
                   **kw) -> JointTrajectory:
-        """Straight up by `height` (default lift_height) ('lift')."""
-        p = self.kin.fk(q0)[:3, 3] + self.up * (self.cfg.lift_height if height is None else height)
-        return self.line(q0, p, "lift", gap, **kw)
+        """Straight up by `height` (default lift_height) ('lift'). Where that line does not fit
+        (near the reach's end, through a singularity: a follow ending far downstream), the line up
+        and LIFT_RETREAT m horizontally towards the arm's base instead, away from the belt's line
+        the bottles come along (going home directly from low down swept the held bottle through
+        them). The straight line's error when neither fits."""
+        p0 = self.kin.fk(q0)[:3, 3]
+        p = p0 + self.up * (self.cfg.lift_height if height is None else height)
+        try:
+            return self.line(q0, p, "lift", gap, **kw)
+        except PlanningError as e:
+            g = p0 - self.up * float(p0 @ self.up)
+            n = float(np.linalg.norm(g))
+            if n < 1e-6:
+                raise
+            try:
+                return self.line(q0, p - g / n * LIFT_RETREAT, "lift", gap, **kw)
+            except PlanningError:
+                raise e from None
 
     def plan_lift_and_home(self, q0: Sequence[float], gap: Optional[float] = None, height: Optional[float] = None,
                            **kw) -> JointTrajectory:
