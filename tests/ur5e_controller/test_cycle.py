@@ -124,6 +124,17 @@ def test_a_check_runs_before_picks_and_a_failed_one_stops_picking_until_one_pass
     assert c.resume(5.5) is None and c.decide(sit(auto=True), 6.0).step == Step.PICK
 
 
+def test_a_drift_alarms_check_waits_in_manual_mode_and_runs_with_auto():
+    """The check moves the arm: in manual mode nothing moves by itself, so the drift monitor's
+    check waits (and says so) until auto mode or a pick request; the start check does not wait."""
+    c = PickCycle()
+    d = c.decide(sit(check_due="drift: the lips jumped"), 0.0)
+    assert d.step == Step.WAIT and "drift monitor asks for a calibration check" in d.reason, d
+    assert c.decide(sit(auto=True, check_due="drift: the lips jumped"), 1.0).step == Step.CHECK
+    assert PickCycle().decide(sit(check_due="start"), 0.0).step == Step.CHECK
+    assert PickCycle().decide(sit(check_due="service"), 0.0).step == Step.CHECK
+
+
 def test_no_check_with_a_bottle_held_or_the_robot_stopped():
     c = PickCycle()
     assert c.decide(sit(auto=True, holding=True, check_due="periodic"), 0.0).step == Step.PLACE_HELD

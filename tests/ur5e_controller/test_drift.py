@@ -11,25 +11,31 @@ from ur5e_controller.drift import DriftConfig, DriftMonitor
 V = np.array([0.10, 0.0, 0.0])   # the belt along +x at 0.10 m/s
 
 
-X0 = -0.40 + 0.05 * np.arange(400)                       # the bottles' x at t = 0: one every 5 cm upstream
-LAT = np.random.default_rng(0).uniform(-0.02, 0.02, 400)  # and where they stand across the belt
+X0 = -0.40 + 0.05 * np.arange(2500)                       # the bottles' x at t = 0: one every 5 cm upstream
+LAT = np.random.default_rng(0).uniform(-0.02, 0.02, 2500)  # and where they stand across the belt
 
 
-def lips(t, shift=(0.0, 0.0)):
-    """The lips in view (x in [-0.4, 0]) at time t, the belt moving at V, seen off by `shift` (m)."""
+def lips(t, shift=(0.0, 0.0), ids=False):
+    """The lips in view (x in [-0.4, 0]) at time t, the belt moving at V, seen off by `shift` (m)
+    (and with `ids`, each bottle's index: its track id)."""
     x = X0 - V[0] * t
     ok = (x > -0.40) & (x < 0.0)
-    return np.stack([x[ok] + shift[0], 0.5 + LAT[ok] + shift[1], np.full(ok.sum(), 0.25)], 1)
+    P = np.stack([x[ok] + shift[0], 0.5 + LAT[ok] + shift[1], np.full(ok.sum(), 0.25)], 1)
+    return (P, np.flatnonzero(ok)) if ids else P
 
 
-def feed(m, t0, t1, rate=15.0, shift=(0.0, 0.0), v=None, noise=0.0005, seed=1, straight=True):
+def feed(m, t0, t1, rate=15.0, shift=(0.0, 0.0), v=None, noise=0.0005, seed=1, straight=True, watch=None):
+    """Frames from t0 to t1; `watch` (period, seen): the arm at the observation pose only the
+    first `seen` s of every `period` s (a station picking back to back)."""
     rng = np.random.default_rng(seed)
     v = -V if v is None else v
     alarms = []
     for t in np.arange(t0, t1, 1.0 / rate):
-        P = lips(t, shift=shift)
+        if watch is not None and (t % watch[0]) >= watch[1]:
+            continue
+        P, ids = lips(t, shift=shift, ids=True)
         P[:, :2] += rng.normal(0, noise, (len(P), 2))
-        why = m.update(t, P, v(t) if callable(v) else v, settled=True, straight=straight)
+        why = m.update(t, P, v(t) if callable(v) else v, settled=True, straight=straight, bottles=list(zip(ids, P)))
         if why:
             alarms.append((t, why))
     return alarms
@@ -63,13 +69,34 @@ def test_across_a_gap_only_the_offset_across_the_belt_counts():
 
 def test_a_knock_during_a_long_pick_moves_the_belts_centre_line():
     m = DriftMonitor()
-    assert feed(m, 0.0, 25.0) == [], "the reference: heading, then the centre line"
-    # the arm away 7 s (no bottle seen before is in view after it), the camera tilted meanwhile
-    alarms = feed(m, 32.0, 50.0, shift=(0.0, 0.010))
-    assert alarms and "centre line moved" in alarms[0][1], alarms
-    assert alarms[0][0] < 32.0 + 10.0, "within the lateral window"
+    assert feed(m, 0.0, 35.0) == [], "the reference: heading (10 s), then the centre line (50 bottles)"
+    assert "and its centre line" in m.describe(), m.describe()
+    # the arm away 7 s (no bottle seen before is in view after it), the camera tilted meanwhile:
+    # 15 mm across, over the alarm's floor for this belt's +-2 cm jitter (4 standard errors)
+    assert 9.0 < m.lateral_limit_mm < 11.0, m.lateral_limit_mm
+    alarms = feed(m, 42.0, 80.0, shift=(0.0, 0.015))
+    assert alarms and "centre line moved" in alarms[0][1] and "last 40 bottles" in alarms[0][1], alarms
+    assert alarms[0][0] < 42.0 + 25.0, "within the 40 bottles after it (2 a second)"
     m2 = DriftMonitor()
-    assert feed(m2, 0.0, 25.0) == [] and feed(m2, 32.0, 120.0, noise=0.002) == [], "no false alarm when nothing moved"
+    assert feed(m2, 0.0, 35.0) == [] and feed(m2, 42.0, 200.0, noise=0.002) == [], "no false alarm when nothing moved"
+
+
+def test_the_centre_line_counts_bottles_not_seconds():
+    """A station picking back to back watches about 1 s in 5: the centre line's mean is over the
+    same number of distinct bottles however little of each second the camera sees, so a still
+    camera raises nothing in 15 minutes (10 s windows held 8-10 bottles there and raised three
+    false alarms in 556 s), and a tilt is still caught."""
+    m = DriftMonitor()
+    assert feed(m, 0.0, 900.0, watch=(5.0, 1.0), noise=0.001) == []
+    assert m.describe().endswith("and its centre line"), m.describe()
+    assert feed(m, 900.0, 1200.0, watch=(5.0, 1.0), shift=(0.0, 0.015)), "a tilt while the arm was away, caught"
+
+
+def test_without_track_ids_the_centre_line_is_not_watched():
+    m = DriftMonitor(DriftConfig(step_mm=100.0))  # the jumps out of the way
+    for t in np.arange(0.0, 80.0, 1 / 15):
+        assert m.update(t, lips(t, shift=(0.0, 0.02 * (t > 50))), -V, settled=True) is None, t
+    assert m.describe().endswith("(the centre line needs the bottles' track ids)"), m.describe()
 
 
 def test_a_camera_turned_about_its_axis_turns_the_belts_heading():
@@ -121,7 +148,8 @@ def test_without_a_settled_belt_estimate_nothing_is_judged():
         assert m.update(t, lips(t, shift=(0.0, 0.05 * (t > 1))), None, settled=False) is None
 
 
-@pytest.mark.parametrize("kw", [dict(step_mm=0), dict(confirm=0), dict(confirm=6, window=5), dict(heading_deg=math.inf)])
+@pytest.mark.parametrize("kw", [dict(step_mm=0), dict(confirm=0), dict(confirm=6, window=5), dict(heading_deg=math.inf),
+                                dict(lateral_bottles=1), dict(lateral_reference=2.5), dict(lateral_min_frames=0)])
 def test_bad_settings_are_refused(kw):
     with pytest.raises(ValueError):
         DriftConfig(**kw)
@@ -134,10 +162,11 @@ def test_it_says_what_it_watches_and_only_when_that_changes():
     assert "measuring the belt's heading" in m.describe()  # a bump now would become part of the reference
     feed(m, 5.0, 10.5)
     assert m.describe().startswith("watching the lips' jumps, the belt's heading;"), m.describe()
-    feed(m, 10.5, 21.0)
+    assert "measuring the centre line over 50 bottles" in m.describe(), m.describe()
+    feed(m, 10.5, 36.0)
     assert m.describe() == "watching the lips' jumps, the belt's heading and its centre line"
-    feed(m, 21.0, 22.0, straight=False)
+    feed(m, 36.0, 37.0, straight=False)
     assert "only" in m.describe() and "curves" in m.describe()
-    feed(m, 22.0, 40.0)
+    feed(m, 37.0, 40.0)
     feed(m, 40.0, 42.0, shift=(0.0, 0.010))
     assert m.describe().startswith("alarm: the lips jumped"), m.describe()

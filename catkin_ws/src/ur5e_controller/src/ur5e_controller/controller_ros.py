@@ -455,14 +455,16 @@ class ControllerNode:
                 rec = self.perception.camera.reconstruct(pixels, T, self.perception.lip_z)
                 pred = self.perception.predictor  # a curved belt: its heading and centre line are not watched
                 straight = getattr(pred, "choice", getattr(pred, "name", "")) != "arc"
+                seen = [(t.id, t.last_measurement.position) for t in tracks if t.id >= 0 and t.last_seen == stamp]
                 why = self.drift.update(stamp, rec.valid_points(), b.velocity if b is not None else None,
-                                        self.perception.ready, straight=straight)
+                                        self.perception.ready, straight=straight, bottles=seen)
         drift_text = self.drift_text()
         if drift_text != self._drift_shown:
             self._drift_shown = drift_text
             self._publish_status()
         if self.drift_on and why and self._check_due is None:
-            rospy.logwarn("controller: drift monitor: %s: checking the calibration", why)
+            rospy.logwarn("controller: drift monitor: %s: %s", why, "checking the calibration" if self.mode == "auto" else
+                          "the check (the arm moves to the board) waits for auto mode or ~check_calibration")
             self._check_due = f"drift: {why}"
             self._event("note", None, False, "calibration", f"drift monitor: {why}")
             if self.perception.belt_changes > changes:

@@ -20,7 +20,9 @@ Rules (what a commissioning engineer expects of a cell):
 - A pick timed to a moving bottle waits while the robot runs slower than planned (the pendant's
   speed slider): the movement server would refuse it.
 - The calibration's health check (CHECK) runs when one is due (at start, asked for, periodic, or
-  the drift monitor's alarm), before any pick and never with a bottle held. A failed check stops
+  the drift monitor's alarm), before any pick and never with a bottle held. The check moves the
+  arm to the board: the drift monitor's (a check_due starting "drift") waits for an intent (auto
+  mode, a pick request), since in manual mode nothing moves by itself. A failed check stops
   the cycle (the calibration no longer describes the camera: no pick on it); only a passing check
   lets it resume. A recalibration (RECALIBRATE, asked for, or due after a failed check when the
   station recalibrates by itself) is followed by a check.
@@ -105,7 +107,8 @@ class PickCycle:
     def decide(self, s: Situation, now: float) -> Decision:
         """The next step. Leaves the state as the step begins it (PLACING, HOMING, PICKING,
         CHECKING, CALIBRATING)."""
-        calibration = s.recalibrate_due or s.check_due
+        drift_waits = bool(s.check_due) and s.check_due.startswith("drift") and not (s.auto or s.request is not None)
+        calibration = s.recalibrate_due or (s.check_due and not drift_waits)
         if calibration and s.robot_known and s.gripper_known and not s.robot_stopped and s.holding is False:
             # asked for (or due after a failed check): it runs even while stopped, never with a bottle held
             if s.recalibrate_due:
@@ -144,6 +147,9 @@ class PickCycle:
             if not s.at_home:
                 return Decision(Step.WAIT, "the arm is away from the observation pose (the camera's frames are not "
                                            "used there): turn auto on, ask for a pick, or call go_home")
+            if drift_waits:
+                return Decision(Step.WAIT, "manual mode: the drift monitor asks for a calibration check (the arm moves to "
+                                           "the board): turn auto on, ask for a pick, or call check_calibration")
             return Decision(Step.WAIT, "manual mode: choose a bottle (panel, rviz Publish Point, pick_track)")
         if s.holding is not False:
             self._set(State.PLACING, now)

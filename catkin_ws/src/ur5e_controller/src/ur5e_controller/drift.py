@@ -12,11 +12,17 @@ passed check? From data the controller already has, at the observation pose:
    knock during a pick is left to the next two signals.
 2. **The belt's direction.** The belt-velocity estimate's heading against the one the reference
    period measured: a camera turned about its optical axis turns it by the same angle.
-3. **The belt's centre line.** The lips' mean position across the belt over the last
-   `lateral_window` s against the reference period's: the bottles stand anywhere within the
-   spawner's lateral jitter, but their mean does not move; a camera tilted about the belt's
-   direction moves it by the camera's height times the tilt. Its noise is the jitter over the
-   square root of the bottles seen (+-2 cm and 25 bottles: about 2.3 mm).
+3. **The belt's centre line.** The mean position across the belt of the last `lateral_bottles`
+   distinct bottles (the tracker's IDs; each bottle its own mean over the frames it was seen in)
+   against the mean of the first `lateral_reference` bottles after the heading's reference: the
+   bottles stand anywhere within the spawner's lateral jitter, but their mean does not move; a
+   camera tilted about the belt's direction moves it by the camera's height times the tilt. Its
+   noise is the jitter over the square root of the bottles (+-2 cm: a spread of 11.5 mm, 2.4 mm
+   for the difference of 40 and 50 bottles), so the alarm is at `lateral_mm` or `lateral_sigma`
+   standard errors of that difference (the spread measured in the reference), whichever is more.
+   Counting bottles, not seconds: a station picking back to back watches about 1 s in 5, and 10 s
+   of frames held 8-10 bottles (three false alarms at 8.0-8.3 mm in 556 s at the operating point,
+   2026-12-25).
 
 Signals 2 and 3 hold on a straight belt only: on a curved one the belt-velocity estimate's
 heading and the lips' mean across a straight line change with where on the arc the bottles are
@@ -47,7 +53,10 @@ class DriftConfig:
     counts; match_mm: nearest-neighbour gate; min_matches: lips matched for a pair to count;
     heading_deg: the belt's heading off the reference by more than this; reference_s: s of
     settled belt estimates the heading's reference averages; confirm / window: pairs beyond a
-    threshold that raise the alarm (window: at most this many frames wait for the confirmation)."""
+    threshold that raise the alarm (window: at most this many frames wait for the confirmation);
+    lateral_mm, lateral_sigma, lateral_bottles, lateral_reference, lateral_min_frames: the centre
+    line's alarm (mm, or that many standard errors if more), the bottles its mean is over, the
+    bottles its reference is over, the frames a bottle needs to count."""
 
     step_mm: float = 4.0
     gap: float = 0.5
@@ -56,17 +65,25 @@ class DriftConfig:
     heading_deg: float = 1.0
     reference_s: float = 10.0
     lateral_mm: float = 8.0
-    lateral_window: float = 10.0
+    lateral_sigma: float = 4.0
+    lateral_bottles: int = 40
+    lateral_reference: int = 50
+    lateral_min_frames: int = 3
     confirm: int = 2
     window: int = 5
 
     def __post_init__(self):
-        for k in ("step_mm", "gap", "match_mm", "heading_deg", "reference_s", "lateral_mm", "lateral_window"):
+        for k in ("step_mm", "gap", "match_mm", "heading_deg", "reference_s", "lateral_mm", "lateral_sigma"):
             v = getattr(self, k)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"drift monitor: {k} must be a positive number, got {v!r}")
         if not (1 <= int(self.confirm) <= int(self.window)):
             raise ValueError(f"drift monitor: need 1 <= confirm <= window, got {self.confirm}, {self.window}")
+        for k in ("lateral_bottles", "lateral_reference", "lateral_min_frames"):
+            v = getattr(self, k)
+            if not (isinstance(v, int) and v >= (1 if k == "lateral_min_frames" else 2)):
+                raise ValueError(f"drift monitor: {k} must be a whole number of at least "
+                                 f"{1 if k == 'lateral_min_frames' else 2}, got {v!r}")
 
 
 class DriftMonitor:
@@ -81,6 +98,7 @@ class DriftMonitor:
         self._confirmed = self._waited = 0
         self._reset_belt_references()
         self._straight = True
+        self._lateral_fed = False    # bottles with track ids given (the centre line is watched)
         self.alarm: Optional[str] = None
         self.last_offset_mm = (math.nan, math.nan)   # (along, across) of the last pair
 
@@ -90,20 +108,25 @@ class DriftMonitor:
         self._headings = []          # (stamp, heading rad) while the reference is being measured
         self._ref_start: Optional[float] = None
         self._heading_hits = 0
-        self._across = []            # (stamp, mean across-belt position m) of frames
+        self._bottles = {}           # track id -> [sum of across-belt positions m, frames], first seen first
+        self._ref_ids = set()        # the reference's bottles (not counted again after it)
         self._ref_across: Optional[float] = None
+        self._ref_spread = math.nan  # the standard deviation of the reference's per-bottle means (m)
         self.last_lateral_mm = math.nan               # the centre line's shift off the reference
         self.last_heading_deg = math.nan              # the last estimate's heading off the reference
 
     def update(self, stamp: float, points: np.ndarray, velocity: Optional[np.ndarray], settled: bool,
-               straight: bool = True) -> Optional[str]:
+               straight: bool = True, bottles=None) -> Optional[str]:
         """One frame at the observation pose: its lips (N, 3) and the belt's velocity estimate
         (None or not settled: no heading and no carrying forward); `straight`: the belt is
-        straight (else the heading and the centre line are not watched). Returns the alarm's
-        reason when it is raised now (once; then `alarm` holds it until reset)."""
+        straight (else the heading and the centre line are not watched); `bottles`: (track id,
+        position (3,)) of the tracked bottles seen in this frame, for the centre line (None: it
+        is not watched). Returns the alarm's reason when it is raised now (once; then `alarm`
+        holds it until reset)."""
         if self.alarm is not None:
             return None
         self._straight = bool(straight)
+        self._lateral_fed = self._lateral_fed or bottles is not None
         P = np.asarray(points, float).reshape(-1, 3)
         P = P[np.all(np.isfinite(P), axis=1)]
         v = None if velocity is None else np.asarray(velocity, float).reshape(3)
@@ -113,7 +136,7 @@ class DriftMonitor:
             why = self._jump(stamp, P, v)
         if moving and straight:
             why = why or self._heading(stamp, v)
-            why = why or self._lateral(stamp, P)
+            why = why or self._lateral(bottles)
         elif not straight:
             self._reset_belt_references()
         self._prev = (float(stamp), P)
@@ -181,25 +204,50 @@ class DriftMonitor:
                     f"most {self.cfg.heading_deg:g}): the camera may have turned")
         return None
 
-    def _lateral(self, stamp: float, P: np.ndarray) -> Optional[str]:
-        if self._ref_heading is None or not len(P):
+    def _lateral(self, bottles) -> Optional[str]:
+        if self._ref_heading is None or not bottles:
             return None  # across the reference heading: it must be known
+        c = self.cfg
         n = np.array([-math.sin(self._ref_heading), math.cos(self._ref_heading)])
-        self._across.append((float(stamp), float(np.mean(P[:, :2] @ n))))
+        for tid, p in bottles:
+            tid = int(tid)
+            if tid in self._ref_ids:
+                continue
+            p = np.asarray(p, float).reshape(-1)
+            if not np.all(np.isfinite(p[:2])):
+                continue
+            e = self._bottles.setdefault(tid, [0.0, 0])
+            e[0] += float(p[:2] @ n)
+            e[1] += 1
+        counted = [e[0] / e[1] for e in self._bottles.values() if e[1] >= c.lateral_min_frames]
         if self._ref_across is None:
-            if stamp - self._across[0][0] >= self.cfg.lateral_window:
-                self._ref_across = float(np.mean([a for _, a in self._across]))
-                self._across = []
+            if len(counted) >= c.lateral_reference:
+                self._ref_across = float(np.mean(counted))
+                self._ref_spread = float(np.std(counted, ddof=1))
+                self._ref_ids = set(self._bottles)
+                self._bottles = {}
             return None
-        self._across = [(t, a) for t, a in self._across if t > stamp - self.cfg.lateral_window]
-        if stamp - self._across[0][0] < 0.9 * self.cfg.lateral_window:
+        while len(self._bottles) > 2 * c.lateral_bottles:  # the oldest first (insertion order)
+            del self._bottles[next(iter(self._bottles))]
+        if len(counted) < c.lateral_bottles:
             return None
-        shift = float(np.mean([a for _, a in self._across])) - self._ref_across
+        shift = float(np.mean(counted[-c.lateral_bottles:])) - self._ref_across
         self.last_lateral_mm = 1000 * shift
-        if abs(shift) > self.cfg.lateral_mm / 1000.0:
-            return (f"the belt's centre line moved {1000 * shift:+.1f} mm across over the last {self.cfg.lateral_window:g} s "
-                    f"(at most {self.cfg.lateral_mm:g} mm): the camera may have tilted")
+        limit = self.lateral_limit_mm / 1000.0
+        if abs(shift) > limit:
+            return (f"the belt's centre line moved {1000 * shift:+.1f} mm across over the last {c.lateral_bottles} bottles "
+                    f"(at most {1000 * limit:.1f} mm: {c.lateral_mm:g}, or {c.lateral_sigma:g} standard errors of the "
+                    f"bottles' spread across the belt, {1000 * self._ref_spread:.1f} mm): the camera may have tilted")
         return None
+
+    @property
+    def lateral_limit_mm(self) -> float:
+        """The centre line's alarm threshold now (mm; nan before its reference)."""
+        c = self.cfg
+        if self._ref_across is None:
+            return math.nan
+        return 1000 * max(c.lateral_mm / 1000.0, c.lateral_sigma * self._ref_spread
+                          * math.sqrt(1.0 / c.lateral_reference + 1.0 / c.lateral_bottles))
 
     @property
     def reference_ready(self) -> bool:
@@ -216,6 +264,8 @@ class DriftMonitor:
         if self._ref_heading is None:
             return (f"watching the lips' jumps; measuring the belt's heading over {self.cfg.reference_s:g} s of "
                     "settled estimates")
+        if not self._lateral_fed:
+            return "watching the lips' jumps and the belt's heading (the centre line needs the bottles' track ids)"
         return ("watching the lips' jumps, the belt's heading" +
                 (" and its centre line" if self._ref_across is not None else
-                 f"; measuring the centre line over {self.cfg.lateral_window:g} s"))
+                 f"; measuring the centre line over {self.cfg.lateral_reference} bottles"))
