@@ -95,7 +95,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         from cv_bridge import CvBridge
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import TransformStamped
-        from sensor_msgs.msg import CameraInfo, Image
+        from sensor_msgs.msg import CameraInfo, Image, TimeReference
         from std_srvs.srv import SetBool, Trigger
         from ur5e_station_msgs.msg import (
             BeltVelocity,
@@ -131,6 +131,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         video = {"writer": None, "frames": 0, "t0": None}
         sim_latency = []
         stage_samples = []               # per tracks message: the stages' wall clocks (sr.perception_stages)
+        published = {}                   # image stamp key -> the wall clock the simulator published it at
 
         def on_truth(m):
             ids = np.array([b.id for b in m.bottles], int)
@@ -200,6 +201,9 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
         rospy.Subscriber("/sim/bottle_events", BottleEvent, on_event, queue_size=500)
         rospy.Subscriber("/controller/pick_events", PickEvent, on_pick, queue_size=100)
         rospy.Subscriber("/controller/tracks", TrackedBottleArray, on_tracks, queue_size=50)
+        rospy.Subscriber("/sim/camera_published", TimeReference,
+                         lambda m: published.__setitem__(sr.stamp_key(m.header.stamp.to_sec()), m.time_ref.to_sec()),
+                         queue_size=50)
         rospy.Subscriber("/controller/belt_velocity", BeltVelocity, on_belt, queue_size=50)
         rospy.Subscriber("/controller/status", ControllerStatus, lambda m: status.__setitem__(0, m), queue_size=5)
         # the camera's images only while a grasp frame is awaited, the annotated ones only for the
@@ -370,7 +374,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
     rep = result["report"]
     rep["perception_stamp_to_tracks_ms_p50"] = round(float(np.percentile(sim_latency, 50)) * 1e3, 1) if sim_latency else None
     # each stage's wall time: image transport, detector, detections transport, tracking, total
-    rep["perception_stages_ms"] = sr.perception_stages(stage_samples, camera_latency)
+    rep["perception_stages_ms"] = sr.perception_stages(stage_samples, camera_latency, published)
     rep["scenario"] = os.path.relpath(scenario_path, ROOT) if scenario_path.startswith(ROOT) else scenario_path
     rep["scenario_values"] = s
     rep["driver"] = s["driver"]

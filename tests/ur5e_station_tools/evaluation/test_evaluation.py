@@ -129,6 +129,15 @@ def test_perception_stages_from_the_nodes_wall_clocks_at_half_real_time():
     assert st["detections_transport"]["p50"] == pytest.approx(1.0, abs=0.01)
     assert st["tracking"]["p50"] == pytest.approx(5.0, abs=0.01) and st["tracking"]["p99"] == pytest.approx(6.0, abs=0.05)
     assert st["total"]["p99"] == pytest.approx(22.0, abs=0.05)
+    assert st["published_measured"] == 0
+    # the simulator's measured publication times win over the estimate: a recorder whose clock
+    # lags by 40 ms (its (sim, wall) pairs 40 ms late) reads the transport 40 ms short without them
+    lagged = [(s[0], s[1], s[2] + 0.040) + tuple(s[3:]) for s in samples]
+    assert sr.perception_stages(lagged, lat)["image_transport"]["p50"] == pytest.approx(-37.0, abs=0.05)
+    pub = {sr.stamp_key(1.0 + k / 15.0): wall_of(1.0 + k / 15.0 + lat) for k in range(60)}
+    st2 = sr.perception_stages(lagged, lat, published=pub)
+    assert st2["published_measured"] == 60 and st2["image_transport"]["p50"] == pytest.approx(3.0, abs=0.01)
+    assert st2["total"]["p99"] == pytest.approx(22.0, abs=0.05)
     # nothing measured: no figures, not zeros
     none = sr.perception_stages([s[:3] + (0.0, 0.0, 0.0, 0.0) for s in samples], lat)
     assert none["frames"] == 0 and none["total"]["p99"] is None

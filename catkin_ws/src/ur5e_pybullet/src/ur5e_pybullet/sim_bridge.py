@@ -13,6 +13,9 @@ Offers (names relative to the node's namespace):
   sim/bottle_events           ur5e_station_msgs/BottleEvent        } the controller side never
   sim/bottle_markers          visualization_msgs/MarkerArray       } subscribes to these
   sim/camera_mount_truth      geometry_msgs/TransformStamped       } (the true camera, latched)
+  sim/camera_published        sensor_msgs/TimeReference            } (per frame: header.stamp the
+                              image's stamp, time_ref the wall clock just before its publication:
+                              where the perception latency's image transport starts)
   ur5e/camera/set_camera_info sensor_msgs/SetCameraInfo: a new calibration for camera_info
   sim/spawn_bottle, sim/delete_bottle, sim/set_belt_speed   world services
   sim/inject_fault            ur5e_station_msgs/InjectFault: schedule a fault of the plant or a
@@ -68,7 +71,7 @@ from control_msgs.msg import (
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TransformStamped
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import CameraInfo, Image, JointState
+from sensor_msgs.msg import CameraInfo, Image, JointState, TimeReference
 from sensor_msgs.srv import SetCameraInfo, SetCameraInfoResponse
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger, TriggerResponse
@@ -259,6 +262,7 @@ class SimBridge:
         self.pub_js = rospy.Publisher("joint_states", JointState, queue_size=10)
         self.pub_img = rospy.Publisher("ur5e/camera/image_raw", Image, queue_size=2)
         self.pub_info = rospy.Publisher("ur5e/camera/camera_info", CameraInfo, queue_size=2)
+        self.pub_img_wall = rospy.Publisher("sim/camera_published", TimeReference, queue_size=10)
         self.pub_gt = rospy.Publisher("sim/ground_truth", BottleStateArray, queue_size=5)
         self.pub_events = rospy.Publisher("sim/bottle_events", BottleEvent, queue_size=100)
         self.pub_markers = rospy.Publisher("sim/bottle_markers", MarkerArray, queue_size=2)
@@ -883,7 +887,10 @@ class SimBridge:
                 stat_frames += 1
                 self._frames += 1
                 self._render_ms.append(1000.0 * sim.renderer.last_render_s)
-                self.pub_img.publish(cv.rgb_to_image_msg(img, t_img, self.camera_frame))
+                msg = cv.rgb_to_image_msg(img, t_img, self.camera_frame)
+                published = rospy.Time.from_sec(time.time())
+                self.pub_img.publish(msg)
+                self.pub_img_wall.publish(TimeReference(header=msg.header, time_ref=published, source="wall"))
                 self.pub_info.publish(cv.camera_info_msg(self.claimed, t_img, self.camera_frame))
             if sim.t + 1e-9 >= next_gt:
                 next_gt += self.gt_period

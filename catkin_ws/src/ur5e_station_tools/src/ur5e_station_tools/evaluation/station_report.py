@@ -128,36 +128,52 @@ def _percentile(x, q) -> float:
 STAGES = ("image_transport", "detector", "detections_transport", "tracking", "total")
 
 
-def perception_stages(samples, camera_latency: float) -> dict:
+def perception_stages(samples, camera_latency: float, published=None) -> dict:
     """The latency of each perception stage, wall time, ms (p50, p99 and the frames measured).
 
     samples: per tracks message (stamp, recorder's sim time, recorder's wall clock,
     image_received, detections_sent, detections_received, sent), the last four the nodes'
-    wall clocks (TrackedBottleArray; 0 where not measured). The simulator publishes a frame when
-    its clock reaches stamp + camera_latency; the wall clock of that moment is interpolated from
-    the recorder's (sim, wall) pairs (it lags the simulator by one /clock period at most, 8 ms of
-    sim time at 125 Hz: the image's transport reads up to that much short). On a real cell,
-    stamp is the wall clock of the exposure. Stages: image_transport (published -> detector's
-    callback), detector (callback -> lips sent: waiting for the network, converting, detecting),
+    wall clocks (TrackedBottleArray; 0 where not measured). published: {image stamp: the wall
+    clock at which the simulator published it} (sim/camera_published); where a stamp is not in
+    it (or it is None), the moment is estimated: the simulator publishes a frame when its clock
+    reaches stamp + camera_latency, and that moment's wall clock is interpolated from the
+    recorder's (sim, wall) pairs. The estimate reads late by however far the recorder's clock lags
+    the simulator's (its /clock subscription in a busy process: the image's transport came out
+    30-85 ms negative at p50 in the station runs of 2026-12-24/25). On a real cell, stamp is the
+    wall clock of the exposure. Stages: image_transport (published -> detector's callback),
+    detector (callback -> lips sent: waiting for the network, converting, detecting),
     detections_transport (-> controller's callback), tracking (-> tracks sent), total
-    (published -> tracks sent)."""
+    (published -> tracks sent); `published_measured`: how many frames had their measured
+    publication time."""
     A = np.array([s for s in samples if all(x > 0 for x in s[3:7])], float).reshape(-1, 7)
     out = {k: {"p50": None, "p99": None} for k in STAGES}
     out["frames"] = int(len(A))
+    out["published_measured"] = 0
     if len(A) < 2:
         return out
     order = np.argsort(A[:, 1], kind="stable")
     sim, wall = A[order, 1], A[order, 2]
     pub_sim = A[:, 0] + float(camera_latency)
     ok = (pub_sim >= sim[0]) & (pub_sim <= sim[-1])    # no extrapolation
-    published = np.interp(pub_sim, sim, wall)
-    t = {"image_transport": A[:, 3] - published, "detector": A[:, 4] - A[:, 3],
-         "detections_transport": A[:, 5] - A[:, 4], "tracking": A[:, 6] - A[:, 5], "total": A[:, 6] - published}
+    est = np.interp(pub_sim, sim, wall)
+    pub = dict(published or {})
+    known = np.array([stamp_key(x) in pub for x in A[:, 0]], bool)
+    measured = np.array([pub.get(stamp_key(x), math.nan) for x in A[:, 0]], float)
+    published_wall = np.where(known, measured, est)
+    ok = ok | known
+    out["published_measured"] = int(known.sum())
+    t = {"image_transport": A[:, 3] - published_wall, "detector": A[:, 4] - A[:, 3],
+         "detections_transport": A[:, 5] - A[:, 4], "tracking": A[:, 6] - A[:, 5], "total": A[:, 6] - published_wall}
     for k in STAGES:
         x = t[k][ok] if k in ("image_transport", "total") else t[k]
         if len(x):
             out[k] = {"p50": round(float(np.percentile(x, 50)) * 1e3, 2), "p99": round(float(np.percentile(x, 99)) * 1e3, 2)}
     return out
+
+
+def stamp_key(stamp: float) -> int:
+    """An image stamp as a dictionary key: whole microseconds (the stamps are sim times)."""
+    return int(round(float(stamp) * 1e6))
 
 
 def match_pick(p: Pick, truth: Sequence[TruthSample], max_dist: float = 0.05):
