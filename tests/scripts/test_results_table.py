@@ -56,3 +56,36 @@ def test_every_headline_row_is_a_row(results_table):
     unknown = [h for h in results_table.HEADLINE if h not in rows]
     assert not unknown, f"HEADLINE names rows that ROWS lacks: {unknown}"
     assert len(results_table.table(headline=True).splitlines()) == 2 + len(results_table.HEADLINE)
+
+
+def _load(name):
+    path = os.path.join(ROOT, "scripts", name)
+    loader = importlib.machinery.SourceFileLoader(name.replace("-", "_"), path)
+    spec = importlib.util.spec_from_loader(loader.name, loader)
+    module = importlib.util.module_from_spec(spec)
+    loader.exec_module(module)
+    return module
+
+
+def test_a_run_records_the_code_it_started_on(tmp_path):
+    """scripts/bench's code_state: the commit, and the tracked files that differ from it (the
+    results it writes itself aside): a run from a clone with an edited setting says so."""
+    import subprocess
+
+    bench = _load("bench")
+    repo = tmp_path / "r"
+    (repo / "results").mkdir(parents=True)
+    (repo / "a.yaml").write_text("x: 1\n")
+    (repo / "results" / "r.json").write_text("{}\n")
+    git = ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run(["git", "init", "-q", str(repo)], check=True)
+    subprocess.run(git + ["add", "-A"], check=True)
+    subprocess.run(git + ["commit", "-q", "-m", "x"], check=True)
+    head = subprocess.run(git + ["rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    bench.ROOT = str(repo)
+    (repo / "results" / "r.json").write_text('{"new": 1}\n')
+    assert bench.code_state() == head
+    (repo / "a.yaml").write_text("x: 2\n")
+    assert bench.code_state() == f"{head} with changes to a.yaml"
+    bench.ROOT = str(tmp_path / "nowhere")
+    assert bench.code_state() == "unknown"
