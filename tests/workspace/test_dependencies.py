@@ -247,7 +247,8 @@ def test_the_blocker_catches_a_forbidden_import_and_names_the_chain(tmp_path):
     assert len(failed) == 1 and "ur5e_pybullet" in failed[0] and "cell_b <- cell_a" in failed[0], failed
 
 
-TRUTH = r"ur5e_pybullet|import torch|sim/ground_truth|sim/bottle_events|sim/camera_mount_truth|sim/camera_published|BottleState|BottleEvent"
+TRUTH = (r"ur5e_pybullet|import torch|sim/ground_truth|sim/bottle_events|sim/camera_mount_truth|sim/camera_published"
+         r"|BottleState|BottleEvent")
 
 
 def test_the_cell_side_sources_name_neither_the_simulator_nor_torch_nor_ground_truth():
