@@ -363,7 +363,7 @@ def run(scenario_path: str, out_dir: str, seconds: float = 0.0, video_seconds: f
                 close_gripper_time=q["close_gripper_time"] if sent else math.nan,
                 track_age=q["track_age"], fresh_hits=q["fresh_hits"],
                 goal_predicted=world_xyz(q["goal_predicted"]) if sent and q["goal_predicted"] else None,
-                predictor=q["predictor"] if sent else ""))
+                predictor=q["predictor"] if sent else "", target_reached=q["target_reached"]))
         rec.passed = [(r["stamp"], r["track_id"], r["reason"]) for r in rows if r["kind"] == "passed"]
         rec.controller_starts = sum(r["kind"] == "start" for r in rows)
         with lock:

@@ -19,7 +19,8 @@ def test_rows_round_trip_with_types(tmp_path):
     log.write("attempt", 2.5, attempt=1, track_id=7, strategy="wait", pred_x=0.1, pred_y=-0.2, pred_z=0.9,
               predicted_time=4.25, horizon=1.75, close_gripper_time=4.5, frame="base", track_age=0.0667,
               fresh_hits=5, predictor="arc: fallback: constant velocity (no fit yet)")
-    log.write("result", 6.0, attempt=1, track_id=7, success=False, cause="grasp", reason='closed on "nothing", 0 mm')
+    log.write("result", 6.0, attempt=1, track_id=7, success=False, cause="grasp", reason='closed on "nothing", 0 mm',
+              target_reached=4.05)
     log.write("passed", 7.0, track_id=8, reason="not chosen")
     rows = PL.read(str(p))
     assert [r["kind"] for r in rows] == ["start", "attempt", "result", "passed"]
@@ -29,6 +30,7 @@ def test_rows_round_trip_with_types(tmp_path):
     q = PL.pair_attempts(rows)[0]
     assert q["sent"] == 2.5 and q["track_age"] == 0.0667 and q["fresh_hits"] == 5
     assert q["predictor"] == "arc: fallback: constant velocity (no fit yet)"  # a comma-free text cell
+    assert q["target_reached"] == 4.05, "the result row's time at the grasp pose"
     assert r["success"] is False and r["reason"] == 'closed on "nothing", 0 mm' and math.isnan(r["pred_x"])
     with pytest.raises(ValueError, match="kind"):
         log.write("teleport", 1.0)

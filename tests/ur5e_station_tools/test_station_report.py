@@ -35,7 +35,8 @@ def recording():
                    sr.BottleEvent(40.0, 3, "state", sr.DISCARDED)]
     # pick 1: bottle 1, predicted 2 mm off, placed (in the bin at 12 s)
     rec.picks.append(sr.Pick(1, 11, sent=5.0, result=11.0, success_reported=True, cause="", reason="",
-                             predicted=lip(1, 7.5) + [0.002, 0, 0], predicted_time=7.5, horizon=2.5, predictor="arc"))
+                             predicted=lip(1, 7.5) + [0.002, 0, 0], predicted_time=7.5, horizon=2.5, predictor="arc",
+                             target_reached=7.2))
     # pick 2: bottle 2, the gripper closed on nothing, the prediction 25 mm off: a prediction failure
     rec.picks.append(sr.Pick(2, 12, sent=14.0, result=18.0, success_reported=False, cause="grasp",
                              reason="the gripper closed on nothing", predicted=lip(2, 16.5) + [0.025, 0, 0],
@@ -65,6 +66,8 @@ def test_success_is_judged_from_the_bin_and_failures_get_causes():
     assert r["goals_by_predictor"] == {"arc": {"goals": 1, "successes": 1},
                                        "arc: fallback: constant velocity (no fit yet)": {"goals": 1, "successes": 0}}
     assert rows[1]["predictor"] == "arc: fallback: constant velocity (no fit yet)" and rows[2]["predictor"] is None
+    # the arm at the grasp pose 0.3 s before the bottle (pick 1; pick 2 has no time there)
+    assert r["arm_early_s"] == {"p1": 0.3, "p50": 0.3, "picks": 1}
 
 
 def test_reported_success_without_a_bottle_in_the_bin_is_not_a_success():

@@ -974,6 +974,13 @@ class ControllerNode:
         self.pub_events.publish(e)
 
     @staticmethod
+    def _reached(res) -> float:
+        """The pick's sim time at the grasp pose (the movement result's target_reached_time; nan
+        where it never got there)."""
+        t = float(getattr(res, "target_reached_time", 0.0) or 0.0) if res is not None else 0.0
+        return t if t > 0 else math.nan
+
+    @staticmethod
     def _cause(res) -> str:
         """What stopped a movement goal: the server's cause (movement.py), else read from its reason."""
         if res is None:
@@ -1030,9 +1037,10 @@ class ControllerNode:
                               "placing it", tid, reason)
                 if self.robot_status()[0] is None:
                     self._place()
-            self._event("result", goal, False, cause, reason)
+            self._event("result", goal, False, cause, reason, target_reached=self._reached(res))
             self.message = self.cycle.stop_reason if self.cycle.state == State.STOPPED else reason
             return False, cause, reason
+        reached = self._reached(res)
         self.cycle.placing(rospy.get_time())
         self._publish_status()
         res = self._place()
@@ -1040,7 +1048,7 @@ class ControllerNode:
         if ok:
             self.successes += 1
         cause = "" if ok else (res.cause if res is not None and res.cause == "robot" else "place")
-        self._event("result", goal, ok, cause, "" if ok else (res.reason if res else "no result"))
+        self._event("result", goal, ok, cause, "" if ok else (res.reason if res else "no result"), target_reached=reached)
         self.message = self.cycle.stop_reason if self.cycle.state == State.STOPPED else "placed" if ok else "place failed"
         return ok, cause, "" if ok else (res.reason if res else "no result")
 

@@ -23,8 +23,10 @@ Rows (column `kind`):
              newest frame), fresh_hits (its detections since the camera came back from the
              last pick), predictor (the prediction's method, and its status where it was a
              fallback: "arc: fallback: constant velocity (...)")
-    result   how the attempt ended: success (as the controller saw it), cause, reason; also a
-             refusal before any goal was sent (attempt columns then empty)
+    result   how the attempt ended: success (as the controller saw it), cause, reason, and
+             target_reached (the movement server's sim time at which the TCP reached the grasp
+             pose; empty where it never did); also a refusal before any goal was sent (attempt
+             columns then empty)
     correction  a follow pick corrected in flight from the wrist camera (after its attempt row,
              before its result): the corrected lip (pred_*) for the same predicted_time; the
              pairing then reports the corrected prediction (what the arm went for) and keeps the
@@ -44,9 +46,9 @@ from typing import Dict, Iterable, List, Optional
 
 COLUMNS = ("stamp", "kind", "attempt", "track_id", "success", "cause", "reason", "strategy",
            "pred_x", "pred_y", "pred_z", "predicted_time", "horizon", "close_gripper_time", "frame",
-           "track_age", "fresh_hits", "predictor")
+           "track_age", "fresh_hits", "predictor", "target_reached")
 KINDS = ("start", "attempt", "result", "passed", "note", "correction")
-FIRST_COLUMNS = 15  # a log's header has at least these (logs from before track_age, fresh_hits were added)
+FIRST_COLUMNS = 15  # a log's header has at least these (logs from before track_age, fresh_hits, ... were added)
 
 
 def _cell(v) -> str:
@@ -260,7 +262,8 @@ def _paired(a: Optional[Dict], r: Dict, success, cause: str, reason: str) -> Dic
             "goal_predicted": goal if c is not None else None,
             "predicted_time": src["predicted_time"], "horizon": src["horizon"],
             "close_gripper_time": src["close_gripper_time"], "frame": src["frame"],
-            "track_age": src["track_age"], "fresh_hits": src["fresh_hits"], "predictor": src["predictor"]}
+            "track_age": src["track_age"], "fresh_hits": src["fresh_hits"], "predictor": src["predictor"],
+            "target_reached": r["target_reached"] if r is not a else math.nan}
 
 
 def _unfinished(a: Dict) -> Dict:

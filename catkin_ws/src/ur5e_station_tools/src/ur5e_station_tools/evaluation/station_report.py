@@ -76,6 +76,7 @@ class Pick:
     fresh_hits: float = math.nan     # the target's detections since the camera came back from the last pick
     goal_predicted: Optional[np.ndarray] = None  # (3,) world: the goal's prediction, where a follow was corrected
     predictor: str = ""              # the goal's prediction method (and its status where it fell back)
+    target_reached: float = math.nan  # sim s the TCP reached the grasp pose (the movement result's), nan: never
 
 
 @dataclass
@@ -118,6 +119,11 @@ def truth_at(truth: Sequence[TruthSample], t: float) -> Optional[TruthSample]:
     lips = a.lips[ia] * (1 - w) + b.lips[ib] * w
     states = (a if w < 0.5 else b).states[ia if w < 0.5 else ib]
     return TruthSample(t, common, lips, states)
+
+
+def _round(x: float, n: int):
+    """x rounded, or None where it is not a number (JSON has no NaN)."""
+    return round(x, n) if math.isfinite(x) else None
 
 
 def _percentile(x, q) -> float:
@@ -432,6 +438,10 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
             c = by_predictor.setdefault(r["predictor"] or "unknown", {"goals": 0, "successes": 0})
             c["goals"] += 1
             c["successes"] += int(bool(r["success"]))
+    # how long before the bottle's predicted arrival the arm was at the grasp pose (the horizon's
+    # margin as it came out: what a shorter horizon_margin could take off the cycle)
+    early = [p.predicted_time - p.target_reached for p in picks
+             if p.sent is not None and math.isfinite(p.predicted_time) and math.isfinite(p.target_reached)]
     lat = [f.latency for f in rec.frames]
     report = {
         "attempts": attempts,
@@ -456,6 +466,8 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
         "follow_corrections": int(corrected),
         "goal_pred_err_mm_p50": round(_percentile(goal_errs, 50), 2),
         "goal_pred_err_mm_p90": round(_percentile(goal_errs, 90), 2),
+        "arm_early_s": {"p1": _round(_percentile(early, 1), 3), "p50": _round(_percentile(early, 50), 3),
+                        "picks": len(early)},
         "horizon_s_p50": round(_percentile([p.horizon for p in sent], 50), 3),
         "perception_latency_ms_p50": round(_percentile(lat, 50) * 1e3, 2),
         "perception_latency_ms_p99": round(_percentile(lat, 99) * 1e3, 2),
