@@ -438,8 +438,9 @@ def build(rec: Recording, camera=None, pred_tol: float = 0.010, bin_window: floa
             c = by_predictor.setdefault(r["predictor"] or "unknown", {"goals": 0, "successes": 0})
             c["goals"] += 1
             c["successes"] += int(bool(r["success"]))
-    # how long before the bottle's predicted arrival the arm was at the grasp pose (the horizon's
-    # margin as it came out: what a shorter horizon_margin could take off the cycle)
+    # how long before the bottle's predicted arrival the arm was at the grasp pose: the close's lead
+    # (from its start to the pads on the lip, less grasp.close_overlap) plus whatever part of
+    # horizon_margin the goal's transport and planning did not use
     early = [p.predicted_time - p.target_reached for p in picks
              if p.sent is not None and math.isfinite(p.predicted_time) and math.isfinite(p.target_reached)]
     lat = [f.latency for f in rec.frames]
