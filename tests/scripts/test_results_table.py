@@ -10,14 +10,19 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
-@pytest.fixture(scope="module")
-def results_table():
-    path = os.path.join(ROOT, "scripts", "results_table")
-    loader = importlib.machinery.SourceFileLoader("results_table", path)
-    spec = importlib.util.spec_from_loader("results_table", loader)
+def _load(name):
+    """A script of scripts/ (no .py suffix) as a module."""
+    path = os.path.join(ROOT, "scripts", name)
+    loader = importlib.machinery.SourceFileLoader(name.replace("-", "_"), path)
+    spec = importlib.util.spec_from_loader(loader.name, loader)
     module = importlib.util.module_from_spec(spec)
     loader.exec_module(module)
     return module
+
+
+@pytest.fixture(scope="module")
+def results_table():
+    return _load("results_table")
 
 
 def test_lookup_takes_a_key_with_a_dot_as_one_name_before_a_path(results_table):
@@ -56,15 +61,6 @@ def test_every_headline_row_is_a_row(results_table):
     unknown = [h for h in results_table.HEADLINE if h not in rows]
     assert not unknown, f"HEADLINE names rows that ROWS lacks: {unknown}"
     assert len(results_table.table(headline=True).splitlines()) == 2 + len(results_table.HEADLINE)
-
-
-def _load(name):
-    path = os.path.join(ROOT, "scripts", name)
-    loader = importlib.machinery.SourceFileLoader(name.replace("-", "_"), path)
-    spec = importlib.util.spec_from_loader(loader.name, loader)
-    module = importlib.util.module_from_spec(spec)
-    loader.exec_module(module)
-    return module
 
 
 def test_a_run_records_the_code_it_started_on(tmp_path):

@@ -977,7 +977,7 @@ class ControllerNode:
     def _reached(res) -> float:
         """The pick's sim time at the grasp pose (the movement result's target_reached_time; nan
         where it never got there)."""
-        t = float(getattr(res, "target_reached_time", 0.0) or 0.0) if res is not None else 0.0
+        t = res.target_reached_time if res is not None else 0.0
         return t if t > 0 else math.nan
 
     @staticmethod

@@ -162,9 +162,9 @@ def perception_stages(samples, camera_latency: float, published=None) -> dict:
     pub_sim = A[:, 0] + float(camera_latency)
     ok = (pub_sim >= sim[0]) & (pub_sim <= sim[-1])    # no extrapolation
     est = np.interp(pub_sim, sim, wall)
-    pub = dict(published or {})
-    known = np.array([stamp_key(x) in pub for x in A[:, 0]], bool)
+    pub = published or {}
     measured = np.array([pub.get(stamp_key(x), math.nan) for x in A[:, 0]], float)
+    known = np.isfinite(measured)
     published_wall = np.where(known, measured, est)
     ok = ok | known
     out["published_measured"] = int(known.sum())
