@@ -64,14 +64,16 @@ def test_perception_tracks_the_belt_and_measures_its_speed(seen):
 
 def test_pick_goal_times_the_close_for_the_gripper_and_predicts_the_lip(seen, planner):
     scene, per, now = seen
-    picker = PickPlanner(planner, CLOSING, margin=0.35)
+    import dataclasses
+    # the original's rule (grasp.close_overlap 0: none of the close is spent on the descent's end)
+    on_arrival = MotionPlanner(planner.kin, planner.limits, dataclasses.replace(MCFG, close_overlap=0.0), T_W_BASE, None)
+    picker = PickPlanner(on_arrival, CLOSING, margin=0.35)
     q = MCFG.home_joints
     tracks = [t for t in per.confirmed() if picker.reachable(per.predict(t, now + 2.5).position, q)]
     assert tracks, "some bottle is reachable"
     t = tracks[0]
     g = picker.goal(per, t, now, q)
     # the horizon is the planner's own estimate: plan + margin + the close's lead to contact
-    # (motion.yaml grasp.close_overlap 0: none of the close is spent on the descent's end)
     assert picker.close_overlap == 0.0
     assert g.horizon == pytest.approx(g.planned_duration + 0.35 + picker.close_lead, abs=0.05)
     assert g.arrival == pytest.approx(now + g.horizon)
@@ -548,7 +550,7 @@ def test_the_observation_pose_is_the_default_at_the_operating_point_and_turns_up
     assert np.linalg.norm(T_cam[:3, 3] - (kin0.fk(q) @ T_tool0_cam)[:3, 3]) < 1e-3, "turned about its own centre"
     assert vp.seen[0] < -0.2, f"it sees further upstream: {vp.seen}"
     # faster: only with fewer detections before a pick (3, the floor) is a tilted view enough
-    vp = plan_view(follow, kin0, q, T_tool0_cam, camera(), LIP_Z, p0, (0.35, 0, 0), 15.0, limits=limits)
+    vp = plan_view(follow, kin0, q, T_tool0_cam, camera(), LIP_Z, p0, (0.38, 0, 0), 15.0, limits=limits)
     assert vp.ok and vp.min_hits < 6 and vp.tilt_deg > 0, vp.reason
     # faster still: no pose is enough at 15 Hz; it says so and what it would take
     vp = plan_view(follow, kin0, q, T_tool0_cam, camera(), LIP_Z, p0, (0.40, 0, 0), 15.0, limits=limits)
@@ -605,9 +607,12 @@ def test_with_the_overlap_the_close_starts_during_the_descent_and_the_gap_bounds
     import dataclasses
     scene, per, now = seen
     q = MCFG.home_joints
+    # motion.yaml's default is 0.30 (measured at the operating point); the original's rule is 0
+    assert MCFG.close_overlap == pytest.approx(0.30)
     ocfg = dataclasses.replace(MCFG, close_overlap=0.30)
     over = MotionPlanner(planner.kin, planner.limits, ocfg, T_W_BASE, None)
-    picker0, picker = PickPlanner(planner, CLOSING, margin=0.35), PickPlanner(over, CLOSING, margin=0.35)
+    on_arrival = MotionPlanner(planner.kin, planner.limits, dataclasses.replace(MCFG, close_overlap=0.0), T_W_BASE, None)
+    picker0, picker = PickPlanner(on_arrival, CLOSING, margin=0.35), PickPlanner(over, CLOSING, margin=0.35)
     assert picker.close_overlap == pytest.approx(0.30)
     assert picker0.close_overlap == 0.0 and picker0.arrival_lead == pytest.approx(picker0.close_lead)
     t = [t for t in per.confirmed() if picker.reachable(per.predict(t, now + 2.5).position, q)][0]

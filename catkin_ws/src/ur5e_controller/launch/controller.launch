@@ -35,7 +35,7 @@
   <arg name="panel_x" default="0" doc="the panel window's x position on the display (px)"/>
   <arg name="strategy" default="auto" doc="wait or follow from the measured belt speed and the gripper's measured closing time (the default, ur5e_controller/adapt.py), or fixed: wait (the gripper waits at the predicted point, the original's) or follow (it grasps moving with the bottle)"/>
   <arg name="horizon" default="0.0" doc="fixed prediction horizon (s); 0: from the planner's time estimate plus a margin"/>
-  <arg name="horizon_margin" default="0.35" doc="s added to the planned motion's duration for the horizon"/>
+  <arg name="horizon_margin" default="0.20" doc="s added to the planned motion's duration for the horizon (goal transport and the server's re-planning; what they leave unused the arm waits at the grasp pose)"/>
   <arg name="seed" default="0" doc="auto mode's random choice"/>
   <arg name="follow_correction" default="false" doc="strategy follow: correct the pick in flight from the frames the wrist camera takes while the arm moves to the bottle (movement/follow_update)"/>
   <arg name="home_joints" default="auto" doc="the observation pose: auto (the controller computes it for the measured belt once its estimate settles, and moves there in auto mode), empty (motion.yaml's home_joints) or 6 joint positions (rad) as a yaml list"/>

@@ -17,11 +17,11 @@ grasp:
   hold_min_gap: 0.005                # m: a close that ends below this gap held nothing
   hold_max_gap: 0.045                # m: fingers at rest between the two hold a bottle (lips 20-30 mm);
                                      # wider is open (the place leaves release_gap)
-  close_overlap: 0.0                 # s the waiting grasp's close may start before the arm reaches the grasp pose: the
+  close_overlap: 0.30                # s the waiting grasp's close may start before the arm reaches the grasp pose: the
                                      # fingers close from open during the 8 cm descent (0.30: at the 2F-85's 100 mm/s they
                                      # are still 55 mm apart on arrival, the lip 20 mm); capped so that the gap on arrival
-                                     # is >= lip + 2 x close_clearance (MotionConfig.wait_close_overlap); 0 (the default
-                                     # until a station run has measured 0.30): close on arrival (the original)
+                                     # is >= lip + 2 x close_clearance (MotionConfig.wait_close_overlap); 0: close on
+                                     # arrival (the original's rule; 0.30 measured at the operating point, docs/motion.md)
   close_clearance: 0.010             # m each side of the lip the closing fingers still leave when the arm arrives
   home_after_pick: false             # false: a pick that holds a bottle ends lifted (lift_height above the grasp) and the
                                      # place goes to the bin from there (lift then bin: 1.3-1.8 s by the planner, against

@@ -328,7 +328,7 @@ class PickPlanner:
     """
 
     def __init__(self, planner, closing_time: float, stroke: float = 0.085, lip_diameter: float = 0.020,
-                 margin: float = 0.35, fixed_horizon: float = 0.0, max_horizon: float = 6.0,
+                 margin: float = 0.20, fixed_horizon: float = 0.0, max_horizon: float = 6.0,
                  strategy: str = "wait", follow_cfg=None, finger_width: float = 0.024,
                  finger_thickness: float = 0.020, finger_clearance: float = 0.004):
         if strategy not in ("wait", "follow"):
