@@ -21,7 +21,7 @@ grasp:
                                      # fingers close from open during the 8 cm descent (0.30: at the 2F-85's 100 mm/s they
                                      # are still 55 mm apart on arrival, the lip 20 mm); capped so that the gap on arrival
                                      # is >= lip + 2 x close_clearance (MotionConfig.wait_close_overlap); 0: close on
-                                     # arrival (the original's rule; 0.30 measured at the operating point, docs/motion.md)
+                                     # arrival (the original's rule; 0.30 measured at the operating point, docs/controller.md)
   close_clearance: 0.010             # m each side of the lip the closing fingers still leave when the arm arrives
   home_after_pick: false             # false: a pick that holds a bottle ends lifted (lift_height above the grasp) and the
                                      # place goes to the bin from there (lift then bin: 1.3-1.8 s by the planner, against
