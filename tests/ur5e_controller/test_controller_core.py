@@ -36,6 +36,13 @@ def planner():
 
 
 @pytest.fixture(scope="module")
+def on_arrival(planner):
+    """The planner with the original's rule, grasp.close_overlap 0: the close starts on arrival."""
+    import dataclasses
+    return MotionPlanner(planner.kin, planner.limits, dataclasses.replace(MCFG, close_overlap=0.0), T_W_BASE, None)
+
+
+@pytest.fixture(scope="module")
 def seen():
     """Perception after 3 s of a belt at 0.10 m/s (base +x, y = -0.5) seen from above."""
     scene = Scene(speed=SPEED, spacing=0.08, lateral=0.01, y0=-0.5, z=LIP_Z, s_start=-1.0, s_end=1.0, seed=2)
@@ -62,11 +69,9 @@ def test_perception_tracks_the_belt_and_measures_its_speed(seen):
     assert per.belt.speed == pytest.approx(SPEED, rel=0.02)
 
 
-def test_pick_goal_times_the_close_for_the_gripper_and_predicts_the_lip(seen, planner):
+def test_pick_goal_times_the_close_for_the_gripper_and_predicts_the_lip(seen, on_arrival):
     scene, per, now = seen
-    import dataclasses
     # the original's rule (grasp.close_overlap 0: none of the close is spent on the descent's end)
-    on_arrival = MotionPlanner(planner.kin, planner.limits, dataclasses.replace(MCFG, close_overlap=0.0), T_W_BASE, None)
     picker = PickPlanner(on_arrival, CLOSING, margin=0.35)
     q = MCFG.home_joints
     tracks = [t for t in per.confirmed() if picker.reachable(per.predict(t, now + 2.5).position, q)]
@@ -601,7 +606,7 @@ def test_a_fallen_bottle_is_told_by_its_motion_and_never_picked(planner):
     assert led.passed(fallen.id, 0.0, now).key == "off_plane"
 
 
-def test_with_the_overlap_the_close_starts_during_the_descent_and_the_gap_bounds_it(seen, planner):
+def test_with_the_overlap_the_close_starts_during_the_descent_and_the_gap_bounds_it(seen, planner, on_arrival):
     """grasp.close_overlap 0.30 s: the fingers, at 100 mm/s from 85 mm, still leave the 20 mm lip
     17.5 mm each side on arrival; the same bottle is met 0.30 s sooner."""
     import dataclasses
@@ -611,7 +616,6 @@ def test_with_the_overlap_the_close_starts_during_the_descent_and_the_gap_bounds
     assert MCFG.close_overlap == pytest.approx(0.30)
     ocfg = dataclasses.replace(MCFG, close_overlap=0.30)
     over = MotionPlanner(planner.kin, planner.limits, ocfg, T_W_BASE, None)
-    on_arrival = MotionPlanner(planner.kin, planner.limits, dataclasses.replace(MCFG, close_overlap=0.0), T_W_BASE, None)
     picker0, picker = PickPlanner(on_arrival, CLOSING, margin=0.35), PickPlanner(over, CLOSING, margin=0.35)
     assert picker.close_overlap == pytest.approx(0.30)
     assert picker0.close_overlap == 0.0 and picker0.arrival_lead == pytest.approx(picker0.close_lead)

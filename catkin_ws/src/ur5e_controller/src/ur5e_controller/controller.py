@@ -35,6 +35,10 @@ from .tracking import config as tcfg
 from .tracking.prediction import OK
 
 CONFIRMED_STATES = ("confirmed", "coasting", "out_of_view")
+#: s the waiting grasp's horizon adds to the planned motion (goal transport, the server's
+#: re-planning): what they leave unused the arm spends at the grasp pose (controller.launch
+#: horizon_margin; 0.35 until 2026-12-25, docs/controller.md)
+HORIZON_MARGIN = 0.20
 
 
 @dataclass
@@ -328,7 +332,7 @@ class PickPlanner:
     """
 
     def __init__(self, planner, closing_time: float, stroke: float = 0.085, lip_diameter: float = 0.020,
-                 margin: float = 0.20, fixed_horizon: float = 0.0, max_horizon: float = 6.0,
+                 margin: float = HORIZON_MARGIN, fixed_horizon: float = 0.0, max_horizon: float = 6.0,
                  strategy: str = "wait", follow_cfg=None, finger_width: float = 0.024,
                  finger_thickness: float = 0.020, finger_clearance: float = 0.004):
         if strategy not in ("wait", "follow"):

@@ -80,7 +80,7 @@ from ur5e_motion.ros.action_client import SimpleActionClient
 from ur5e_motion.ros.params import PrivateParams
 
 from .adapt import PassLedger, StrategyChooser, plan_view
-from .controller import FollowCorrection, NoGoal, Perception, PickPlanner, at_pose, auto_goal
+from .controller import HORIZON_MARGIN, FollowCorrection, NoGoal, Perception, PickPlanner, at_pose, auto_goal
 from .cycle import PickCycle, Situation, State, Step
 from .drift import DriftConfig, DriftMonitor
 from .movement import RobotState
@@ -170,7 +170,7 @@ class ControllerNode:
         self.strategy = self.chooser.strategy if self.strategy_param == "auto" else self.strategy_param
         self.strategy_reason = "" if self.strategy_param == "auto" else f"{self.strategy} (set by the operator)"
         self.picker = PickPlanner(self.planner, float(closing), stroke, lip_d,
-                                  margin=p("horizon_margin", 0.20, float), fixed_horizon=p("horizon", 0.0, float),
+                                  margin=p("horizon_margin", HORIZON_MARGIN, float), fixed_horizon=p("horizon", 0.0, float),
                                   strategy=self.strategy, follow_cfg=FollowConfig.from_yaml(paths["motion"]))
         # the observation pose for the measured belt (home_joints auto; adapt.plan_view)
         self.q_default_home = np.asarray(self.mcfg.home_joints, float)
