@@ -8,7 +8,7 @@ import pytest
 from conftest import find_package
 from conveyor_belt_description.path import BeltPath
 from model_spawner.bottle import BottleSpec, bottle_urdf, cylinder_obj
-from model_spawner.spawner import NAMED_COLORS, SpawnConfig, SpawnPlanner, parse_color
+from model_spawner.spawner import NAMED_COLORS, SpawnConfig, SpawnPlanner, TruthGate, parse_color
 from ur5e_motion.pybullet_model import LoadedBody, ModelError
 
 PATH = BeltPath("straight", 2.0, 0.3, 0.6, np.array([0.0, 0.5, 0.75]))
@@ -157,3 +157,32 @@ def test_max_bottles():
     pl = SpawnPlanner(SpawnConfig(max_bottles=2), PATH)
     pl.make(), pl.make()
     assert pl.due([]) is None
+
+
+def test_truth_gate_skips_truth_from_before_the_last_spawn_and_stale_or_future_truth():
+    g = TruthGate(max_age=5.0)
+    assert g.check(10.0, 10.02) == (True, "")
+    g.spawned(10.05)
+    assert g.check(10.04, 10.06) == (False, "")      # taken before the spawn: no bottle in it yet
+    assert g.check(10.05, 10.06) == (False, "")
+    assert g.check(10.07, 10.08) == (True, "")
+    use, why = g.check(3.0, 10.1)                    # older than max_age
+    assert not use and "stamped 3.000 s with the clock at 10.100 s" in why
+    use, why = g.check(12.0, 10.1)                   # ahead of the clock
+    assert not use and "12.000" in why
+    with pytest.raises(ValueError):
+        TruthGate(max_age=0.0)
+
+
+def test_truth_gate_spawns_on_after_a_spawn_stamped_by_a_clock_from_the_future():
+    # clock.test: one /clock message 1e6 s ahead; the spawn call returned just then
+    g = TruthGate(max_age=5.0)
+    g.spawned(20.0 + 1e6)
+    use, why = g.check(20.1, 20.12)                  # the simulator's next truth, the clock back
+    assert use, "one spawn stamped in the future would stop the bottles for good"
+    assert "jumped ahead" in why and g.jumps == 1
+    assert g.check(20.2, 20.22) == (True, "")        # and on as normal
+    g.spawned(20.25)
+    assert g.check(20.22, 20.26) == (False, "")      # a clock 60 s behind does no harm either
+    g.spawned(20.3 - 60.0)
+    assert g.check(20.3, 20.32) == (True, "")

@@ -2,8 +2,9 @@
 """rostest (clock.test): the station's clock misbehaves while it picks in auto mode (issue 25,
 item 5; the fuzz test leaves /clock out). In turn:
 
-1. a far-future stamp: one /clock message a million seconds ahead (every node's sim time jumps
-   there and back on the simulator's next tick);
+1. far-future stamps: /clock messages a million seconds ahead, ~future_pulses of them 50 ms apart
+   among the simulator's own (every node's sim time jumps there and back on the simulator's
+   next tick, again and again, so that what any node stamps meanwhile may read the future);
 2. a backward jump: one /clock message a minute behind;
 3. a stall: the simulator's process stopped (SIGSTOP) for ~stall_wall_s wall seconds, then
    continued (no /clock, no joint_states, no images meanwhile).
@@ -54,12 +55,12 @@ class TestClock(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node("test_clock")
         cls.stall_wall_s = float(rospy.get_param("~stall_wall_s", 15.0))
+        cls.future_pulses = int(rospy.get_param("~future_pulses", 40))
         cls.binned = []           # (wall time, bottle id)
+        cls.spawned = []          # wall times of bottles put on the belt
         cls.seen = {}             # topic -> wall time of its last message
         cls.status = None
-        rospy.Subscriber("sim/bottle_events", BottleEvent,
-                         lambda e: e.event == "state" and e.new_state == BottleState.IN_BIN
-                         and cls.binned.append((time.time(), e.id)), queue_size=100)
+        rospy.Subscriber("sim/bottle_events", BottleEvent, cls._on_event, queue_size=100)
         rospy.Subscriber("controller/status", ControllerStatus, cls._on_status, queue_size=5)
         for topic, cls_ in (("controller/tracks", TrackedBottleArray), ("joint_states", JointState),
                             ("ur5e/camera/image_raw", Image)):
@@ -72,15 +73,31 @@ class TestClock(unittest.TestCase):
         assert cls.status is not None, "the controller never came up"
 
     @classmethod
+    def _on_event(cls, e):
+        if e.event == "spawned":
+            cls.spawned.append(time.time())
+        elif e.event == "state" and e.new_state == BottleState.IN_BIN:
+            cls.binned.append((time.time(), e.id))
+
+    def station_now(self) -> str:
+        """What the station is doing, for a failure's message."""
+        s = self.status
+        spawns = (f"{len(self.spawned)} bottles spawned, the last {time.time() - self.spawned[-1]:.0f} s of wall "
+                  "time ago" if self.spawned else "no bottle spawned")
+        return (f"controller mode {s.mode}, state {s.state}, message {s.message!r}, {s.attempts} attempts, "
+                f"{s.successes} placed; {spawns}")
+
+    @classmethod
     def _on_status(cls, m):
         cls.status = m
         cls.seen["controller/status"] = time.time()
 
-    def wait_wall(self, cond, seconds, what):
+    def wait_wall(self, cond, seconds, what, now=None):
+        """Until cond(); else fail with what (and now(), the station's state when it failed)."""
         w0 = time.time()
         while not cond():
             if time.time() - w0 > seconds:
-                self.fail(f"{what} not within {seconds:.0f} s of wall time")
+                self.fail(f"{what} not within {seconds:.0f} s of wall time" + (f": {now()}" if now else ""))
             time.sleep(0.05)
 
     def publish_clock(self, t):
@@ -105,7 +122,11 @@ class TestClock(unittest.TestCase):
             state, t_struck = self.status.state, time.time()
             now = rospy.get_time()
             if what == "a far-future stamp":
-                self.publish_clock(now + 1e6)
+                # a burst of them among the simulator's ticks, so that whatever a node stamps
+                # then may read the future (once alone it is a matter of luck which node does)
+                for _ in range(self.future_pulses):
+                    self.publish_clock(now + 1e6)
+                    time.sleep(0.05)
             elif what == "a backward jump":
                 self.publish_clock(now - 60.0)
             else:
@@ -139,8 +160,12 @@ class TestClock(unittest.TestCase):
             r = auto(True)
             self.assertTrue(r.success, r.message)
         t_end = time.time()
+        # the spawner goes on putting bottles on the belt (a spawn stamped while the clock read the
+        # future would make it skip every later ground truth: no bottle would come again)
+        self.wait_wall(lambda: self.spawned and self.spawned[-1] > t_end, 120,
+                       "a bottle spawned after the clock's faults", self.station_now)
         self.wait_wall(lambda: any(w > t_end for w, _ in self.binned), 900,
-                       "a bottle picked after the clock's faults reaching the bin")
+                       "a bottle picked after the clock's faults reaching the bin", self.station_now)
 
 
 if __name__ == "__main__":

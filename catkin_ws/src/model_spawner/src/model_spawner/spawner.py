@@ -120,3 +120,41 @@ class SpawnPlanner:
         if isinstance(c, str):
             return NAMED_COLORS[c]
         return c[int(self.rng.integers(len(c)))]
+
+
+class TruthGate:
+    """Which ground-truth messages a spawn may be planned from (stamps and clock in sim s).
+
+    Truth taken at or before the last spawn would not show that bottle yet: it is skipped. Truth
+    older than `max_age` or ahead of the clock by more than a second is not the simulator's
+    current picture: skipped too. The last spawn is stamped with the clock when the spawn call
+    returned; a clock that read far ahead just then (one /clock message from the future: every
+    node's time jumps there until the simulator's next tick) would make every later message look
+    older than that spawn, and no bottle would come again. Truth more than `max_age` older than
+    the last spawn is therefore taken as a jump of the clock: the spawn's stamp is forgotten."""
+
+    def __init__(self, max_age: float = 5.0):
+        if not max_age > 0:
+            raise ValueError(f"max_age must be > 0 s, got {max_age}")
+        self.max_age = float(max_age)
+        self.last_spawn = 0.0
+        self.jumps = 0  # spawn stamps forgotten because the clock had jumped
+
+    def spawned(self, now: float) -> None:
+        self.last_spawn = float(now)
+
+    def check(self, stamp: float, now: float) -> Tuple[bool, str]:
+        """(use it, why not / what happened): use is False with an empty text for truth taken
+        before the last spawn (the normal case, not worth a log), False with a reason for truth
+        that is not current, True with a note when the last spawn's stamp was dropped."""
+        note = ""
+        if stamp <= self.last_spawn:
+            if self.last_spawn - stamp <= self.max_age:
+                return False, ""
+            note = (f"the last spawn was stamped {self.last_spawn:.3f} s, {self.last_spawn - stamp:.1f} s after "
+                    f"this ground truth: the clock had jumped ahead; spawning on")
+            self.last_spawn = 0.0
+            self.jumps += 1
+        if not now - self.max_age <= stamp <= now + 1.0:
+            return False, f"ground truth stamped {stamp:.3f} s with the clock at {now:.3f} s"
+        return True, note

@@ -24,7 +24,7 @@ from ur5e_station_msgs.srv import SpawnBottle, SpawnBottleRequest
 from conveyor_belt_description.path import BeltPath
 
 from .bottle import BottleSpec, bottle_urdf
-from .spawner import SpawnConfig, SpawnPlanner
+from .spawner import SpawnConfig, SpawnPlanner, TruthGate
 
 
 class SpawnerNode:
@@ -53,7 +53,7 @@ class SpawnerNode:
         self.planner = SpawnPlanner(self.cfg, self.path)
         self._lock = threading.Lock()
         self._positions = None
-        self._last_spawn_stamp = rospy.Time(0)
+        self._gate = TruthGate(self.max_truth_age)  # truth newer than the last spawn, current
         rospy.Subscriber("sim/ground_truth", BottleStateArray, self._on_truth, queue_size=1)
         rospy.wait_for_service("sim/spawn_bottle", timeout=60.0)
         self._spawn = rospy.ServiceProxy("sim/spawn_bottle", SpawnBottle)
@@ -63,12 +63,14 @@ class SpawnerNode:
                       self.cfg.seed)
 
     def _on_truth(self, msg: BottleStateArray):
-        if msg.header.stamp <= self._last_spawn_stamp:
-            return  # taken before the last spawn: it would not show that bottle yet
-        stamp, now = msg.header.stamp.to_sec(), rospy.get_time()
-        if not now - self.max_truth_age <= stamp <= now + 1.0:  # not the simulator's (a spawn would be misplaced)
-            rospy.logwarn_throttle(5.0, "spawner: ignored ground truth stamped %.3f s with the clock at %.3f s", stamp, now)
+        with self._lock:
+            use, why = self._gate.check(msg.header.stamp.to_sec(), rospy.get_time())
+        if not use:
+            if why:  # not the simulator's current picture (a spawn would be misplaced)
+                rospy.logwarn_throttle(5.0, "spawner: ignored %s", why)
             return
+        if why:
+            rospy.logwarn("spawner: %s", why)
         live = (BottleState.ON_BELT, BottleState.FREE, BottleState.FALLEN)
         pos = [((b.pose.position.x, b.pose.position.y, b.pose.position.z), (b.twist.linear.x, b.twist.linear.y))
                for b in msg.bottles if not b.removed and b.state in live
@@ -97,7 +99,7 @@ class SpawnerNode:
                 try:
                     res = self._spawn(req)
                     with self._lock:
-                        self._last_spawn_stamp = rospy.Time.now()
+                        self._gate.spawned(rospy.get_time())
                         self._positions = None
                     if not res.success:
                         rospy.logwarn("spawner: simulator refused a bottle: %s", res.message)
