@@ -629,6 +629,10 @@ class ControllerNode:
             request = self._request
         robot_known = running is not None or not self.robot.required
         now = rospy.get_time()
+        if self._last_check_time > now + 1.0:  # the clock read the future then: the check would never be due
+            rospy.logwarn("controller: the last calibration check is stamped %.1f s ahead of the clock: counting "
+                          "from now", self._last_check_time - now)
+            self._last_check_time = now
         if self._check_due is None and self.mode == "auto" and self.cycle.state == State.IDLE and (
                 (self.check_every_s > 0 and now - self._last_check_time >= self.check_every_s)
                 or (self.check_every_picks > 0 and self._picks_since_check >= self.check_every_picks)):
