@@ -12,6 +12,11 @@ Top-level keys are the default backend's (onnx, both stages); every backend's ar
 "by_renderer": the default backend's ap50 and centre errors on the images each renderer drew
 (meta's `renderer`: tiny, TinyRenderer; egl, OpenGL through PyBullet's eglRenderer plugin), for a
 set made with `scripts/make_dataset --renderer mix` (`--renderer` here makes a missing set so).
+"cross_renderer" (with --cross tiny=PT egl=PT): how a model carries over to a camera it never saw;
+each PT is a first stage trained on one renderer's half of the mixed set only
+(`scripts/train_detector --renderer R`), measured alone (refiner none, torch) on the held-out images
+of the other renderer ("tiny_to_egl": trained on TinyRenderer's, tested on EGL's) and, for
+comparison, of its own ("same_ap50").
 """
 import argparse
 import glob
@@ -51,12 +56,20 @@ def _test_set(root: str, n: int, seed: int, renderer: str = "tiny"):
     return imgs, boxes, centres, ignore, renderers
 
 
+def _for_backend(path, backend: str):
+    """A weights file for the backend: the .onnx given, or for torch the .pt beside it."""
+    if path is None or path in ("default", "none") or backend != "torch":
+        return path
+    return os.path.splitext(path)[0] + ".pt"
+
+
 def run_backend(name: str, imgs, boxes, centres, ignore, threads: int = 1, refiner: str = "default",
-                renderers=None) -> dict:
+                renderers=None, weights=None) -> dict:
     from ur5e_station_tools.detector.metrics import evaluate
     from ur5e_station_tools.detector.torch_backend import make_detector  # onnx (the runtime's) and torch
 
-    det = make_detector(name, None, threads=threads, score_threshold=0.05, refiner=refiner)  # all scores, for the AP
+    det = make_detector(name, _for_backend(weights, name), threads=threads, score_threshold=0.05,
+                        refiner=_for_backend(refiner, name))  # all scores, for the AP
     for img in imgs[:5]:  # warm-up
         det.detect(img)
     dets, lat = [], []
@@ -79,6 +92,39 @@ def run_backend(name: str, imgs, boxes, centres, ignore, threads: int = 1, refin
     return out
 
 
+def cross_renderer(pairs, imgs, boxes, centres, ignore, renderers) -> dict:
+    """{"<trained>_to_<tested>": ap50 and centre errors on the other renderer's images, same_ap50 on
+    its own} for each "renderer=weights.pt" of pairs (first stages, refiner none)."""
+    from ur5e_station_tools.detector.metrics import evaluate
+    from ur5e_station_tools.detector.torch_backend import make_detector
+
+    out = {}
+    for pair in pairs:
+        trained, _, pt = pair.partition("=")
+        if trained not in ("tiny", "egl") or not pt:
+            raise SystemExit(f"bench detection: --cross takes renderer=weights.pt (tiny or egl), not {pair!r}")
+        if not os.path.exists(pt):
+            raise SystemExit(f"bench detection: no weights at {pt} (scripts/train_detector --renderer {trained})")
+        det = make_detector("torch", pt, threads=1, score_threshold=0.05, refiner="none")
+        dets = [det.detect(img) for img in imgs]
+
+        def on(r, dets=dets):
+            idx = [i for i, x in enumerate(renderers) if x == r]
+            if not idx:
+                raise SystemExit(f"bench detection: the test set has no {r} images (make it with --renderer mix)")
+            return evaluate([dets[i] for i in idx], [boxes[i] for i in idx], [centres[i] for i in idx],
+                            score_threshold=0.3, ignore=[ignore[i] for i in idx]), len(idx)
+
+        other = "egl" if trained == "tiny" else "tiny"
+        m, n = on(other)
+        same, _ = on(trained)
+        out[f"{trained}_to_{other}"] = {"ap50": round(float(m["ap50"]), 4),
+                                        "center_error_px_p50": round(float(m["center_error_px_p50"]), 4),
+                                        "images": n, "same_ap50": round(float(same["ap50"]), 4),
+                                        "weights": os.path.relpath(pt, ROOT) if pt.startswith(ROOT) else pt}
+    return out
+
+
 def main(argv):
     ap = argparse.ArgumentParser(prog="bench detection", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -88,6 +134,14 @@ def main(argv):
     ap.add_argument("--backends", nargs="+", default=["onnx", "torch"])
     ap.add_argument("--renderer", choices=("tiny", "egl", "mix"), default="tiny",
                     help="what draws a test set that has to be made (scripts/make_dataset --renderer)")
+    ap.add_argument("--weights", help="stage-1 weights to measure instead of the shipped ones (.onnx; the torch "
+                    "backend takes the .pt beside it), e.g. scripts/train_detector's OUT/best.onnx")
+    ap.add_argument("--refiner-weights", help="the refiner's instead of the shipped one (.onnx, .pt beside it), "
+                    "e.g. OUT/refiner_last.onnx")
+    ap.add_argument("--cross", nargs="+", default=[], metavar="RENDERER=PT",
+                    help="first stages trained on one renderer only (tiny=PT egl=PT): each tested on the other's images")
+    ap.add_argument("--save-as", default="detection",
+                    help="results/<this>.json (detection: the README's rows; detection_renderers: the mixed set's)")
     a = ap.parse_args(argv)
     sys.path.insert(0, HERE)
     from stationlib import progress
@@ -100,19 +154,28 @@ def main(argv):
         import ultralytics  # noqa: F401  (optional)
     except ImportError:
         progress("  (ultralytics not installed: no YOLOv8 backend measured)")
-    runs = [(b, b, "default") for b in backends]
+    for w in (a.weights, a.refiner_weights):
+        if w is not None and not os.path.exists(w):
+            raise SystemExit(f"bench detection: no weights at {w}")
+    ref = a.refiner_weights or "default"
+    runs = [(b, b, ref) for b in backends]
     if "onnx" in backends:
         runs.append(("onnx_one_stage", "onnx", "none"))
     for key, b, refiner in runs:
-        r = run_backend(b, imgs, boxes, centres, ignore, refiner=refiner,
+        r = run_backend(b, imgs, boxes, centres, ignore, refiner=refiner, weights=a.weights,
                         renderers=renderers if key == "onnx" or (key == b and "onnx" not in backends) else None)
         progress(f"  {key}: {json.dumps(r)}")
         out["backends"][key] = r
     main_b = "onnx" if "onnx" in out["backends"] else backends[0]  # both stages
     out.update(out["backends"][main_b])
     out["default_backend"] = main_b
+    if a.cross:
+        out["cross_renderer"] = cross_renderer(a.cross, imgs, boxes, centres, ignore, renderers)
+        progress(f"  cross_renderer: {json.dumps(out['cross_renderer'])}")
     out["threads"] = 1
     out["images"] = len(imgs)
+    out["_save_name"] = a.save_as
+    out["weights"] = {"detector": a.weights or "shipped", "refiner": a.refiner_weights or "shipped"}
     return out
 
 

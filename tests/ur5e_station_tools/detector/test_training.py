@@ -41,3 +41,32 @@ def test_generate_a_tiny_set_and_train_a_few_steps(tmp_path, station_urdf):
     assert all(h["lips"] > 0 and h["crops"] > h["lips"] for h in hist)
     model, state = load_refiner(os.path.join(hist_dir, "refiner_last.pt"))
     assert state["detector"] == "best.pt"
+
+
+def test_load_split_takes_one_renderers_half_of_a_mixed_set(tmp_path):
+    import cv2
+    import pytest
+
+    root = tmp_path / "mix"
+    for d in ("images", "labels", "meta"):
+        (root / d / "train").mkdir(parents=True)
+    for i, r in enumerate(["tiny", "egl", "tiny", "egl", None]):  # None: a set from before the renderers
+        name = f"train_{i:05d}"
+        cv2.imwrite(str(root / "images" / "train" / f"{name}.jpg"), np.full((48, 64, 3), 40 * i, np.uint8))
+        (root / "labels" / "train" / f"{name}.txt").write_text("0 0.5 0.5 0.1 0.1\n")
+        meta = {"centres": [{"u": 31.5, "v": 23.5}]}
+        if r:
+            meta["renderer"] = r
+        (root / "meta" / "train" / f"{name}.json").write_text(json.dumps(meta))
+    *_, names, _ = load_split(str(root), "train")
+    assert len(names) == 5
+    *_, names, _ = load_split(str(root), "train", renderer="egl")
+    assert names == ["train_00001", "train_00003"]
+    *_, names, _ = load_split(str(root), "train", renderer="tiny")  # meta without one: TinyRenderer's
+    assert names == ["train_00000", "train_00002", "train_00004"]
+    *_, names, _ = load_split(str(root), "train", max_images=1, renderer="egl")
+    assert names == ["train_00001"]
+    with pytest.raises(FileNotFoundError, match="drawn by 'egl'"):
+        (root / "meta" / "train" / "train_00001.json").write_text(json.dumps({"centres": [], "renderer": "tiny"}))
+        (root / "meta" / "train" / "train_00003.json").write_text(json.dumps({"centres": [], "renderer": "tiny"}))
+        load_split(str(root), "train", renderer="egl")

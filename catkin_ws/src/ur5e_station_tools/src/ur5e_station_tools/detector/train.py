@@ -39,14 +39,32 @@ class TrainConfig:
     threads: int = 2
     max_images: int = 0          # 0: all
     score_threshold: float = 0.3
+    renderer: str = ""           # "": every image; "tiny"/"egl": only those meta's `renderer` names
 
 
-def load_split(root: str, split: str, max_images: int = 0, downscale: int = DOWNSCALE):
+def image_renderer(root: str, split: str, name: str) -> str:
+    """What drew an image of a generated set (meta's `renderer`): "tiny" for sets from before the
+    EGL renderer and for images without meta (a camera's own are neither: "")."""
+    meta = os.path.join(root, "meta", split, name + ".json")
+    if not os.path.exists(meta):
+        return ""
+    with open(meta) as fh:
+        return json.load(fh).get("renderer", "tiny")
+
+
+def load_split(root: str, split: str, max_images: int = 0, downscale: int = DOWNSCALE, renderer: str = ""):
     """(images (N, h, w, 3) uint8 at input size (the full frame with downscale=1), boxes list
     (full-frame edge coords), centres list (full-frame pixels), full-frame size (W, H), names,
-    ignore-box list)."""
+    ignore-box list). renderer "tiny" or "egl": only the images that renderer drew (a mixed set's
+    half, for a model trained on one renderer)."""
     files = sorted(glob.glob(os.path.join(root, "images", split, "*.jpg")) +
                    glob.glob(os.path.join(root, "images", split, "*.png")))
+    if renderer:
+        files = [f for f in files
+                 if image_renderer(root, split, os.path.splitext(os.path.basename(f))[0]) == renderer]
+        if not files:
+            raise FileNotFoundError(f"no images of {os.path.join(root, 'images', split)} drawn by {renderer!r} "
+                                    f"(meta/{split}/*.json's renderer)")
     if max_images:
         files = files[:max_images]
     if not files:
@@ -208,8 +226,8 @@ def train(root: str, out_dir: str, cfg: TrainConfig, log=print, progress: bool =
     torch.set_num_threads(cfg.threads)
     rng = np.random.default_rng(cfg.seed)
     os.makedirs(out_dir, exist_ok=True)
-    imgs, boxes, centres, size, _, ignores = load_split(root, "train", cfg.max_images)
-    v_imgs, v_boxes, v_centres, _, _, v_ignores = load_split(root, "val", cfg.max_images)
+    imgs, boxes, centres, size, _, ignores = load_split(root, "train", cfg.max_images, renderer=cfg.renderer)
+    v_imgs, v_boxes, v_centres, _, _, v_ignores = load_split(root, "val", cfg.max_images, renderer=cfg.renderer)
     log(f"train: {len(imgs)} images, {sum(len(b) for b in boxes)} lips; val: {len(v_imgs)} images; "
         f"frame {size[0]}x{size[1]}, input {imgs.shape[2]}x{imgs.shape[1]}")
     model = LipNet(cfg.width)
