@@ -37,7 +37,8 @@ def _test_set(root: str, n: int, seed: int, renderer: str = "tiny"):
     files = sorted(glob.glob(os.path.join(root, "images", "test", "*.jpg")))
     if len(files) < n:
         subprocess.run([sys.executable, os.path.join(HERE, "make_dataset"), "--out", root, "--train", "0", "--val", "0",
-                        "--test", str(n), "--seed", str(seed), "--renderer", renderer], check=True)
+                        "--test", str(n), "--seed", str(seed), "--renderer", renderer], check=True,
+                       stdout=sys.stderr)  # stdout is the JSON only
         files = sorted(glob.glob(os.path.join(root, "images", "test", "*.jpg")))
     import cv2
 
