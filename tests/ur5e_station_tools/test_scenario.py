@@ -61,6 +61,7 @@ def test_shipped_scenarios_are_valid(path):
     ([1, 2], "mapping"),
     ({"pick": {"home_joints": [1, 2]}}, "pick.home_joints"),
     ({"pick": {"follow_correction": "yes"}}, "pick.follow_correction"),
+    ({"camera": {"renderer": "opengl"}}, "'camera.renderer' must be one of"),
     ({"pick": {"home_joints": "up"}}, "pick.home_joints"),
     ({"pick": {"home_joints": [0, 0, 0, 0, 0, float("nan")]}}, "pick.home_joints"),
 ])
@@ -105,3 +106,8 @@ def test_an_arc_radius_is_signed_and_at_least_0_2_m_either_way():
     for bad in (0.1, -0.1, 0.0, -6.0):
         with pytest.raises(ScenarioError, match="belt.radius"):
             validate({"belt": {"shape": "arc", "radius": bad}})
+
+
+def test_the_renderer_goes_to_the_launch_and_is_tinyrenderer_by_default():
+    assert to_launch_args(validate({}))["renderer"] == "tiny"
+    assert to_launch_args(validate({"camera": {"renderer": "egl"}}))["renderer"] == "egl"

@@ -7,7 +7,8 @@
     belt: {speed: 0.10, shape: straight, radius: 0.6, length: 2.0, speed_changes: []}   # [[t, speed], ...]
                                    # radius signed: > 0 turns right (towards the robot), < 0 left
     bottles: {spacing: 0.05, spacing_jitter: 0.0, lateral_jitter: 0.02, colors: random}
-    camera: {width: 640, height: 480, rate: 15, mount_tilt_deg: 0}
+    camera: {width: 640, height: 480, rate: 15, mount_tilt_deg: 0, renderer: tiny}
+                             # renderer: what draws the frames (station.launch's renderer): tiny or egl
     gripper: {closing_time: 0.85}
     pick: {mode: auto, strategy: auto, prediction: auto, horizon: 0, home_joints: auto,
            follow_correction: false, resume_after_stop: null}
@@ -65,7 +66,7 @@ DEFAULTS: Dict[str, Any] = {
     "driver": "real",
     "belt": {"speed": 0.10, "shape": "straight", "radius": 0.6, "length": 2.0, "speed_changes": []},
     "bottles": {"spacing": 0.05, "spacing_jitter": 0.0, "lateral_jitter": 0.02, "colors": "random"},
-    "camera": {"width": 640, "height": 480, "rate": 15.0, "mount_tilt_deg": 0.0},
+    "camera": {"width": 640, "height": 480, "rate": 15.0, "mount_tilt_deg": 0.0, "renderer": "tiny"},
     "gripper": {"closing_time": 0.85},
     "pick": {"mode": "auto", "strategy": "auto", "prediction": "auto", "horizon": 0.0, "home_joints": "auto",
              "follow_correction": False, "resume_after_stop": None},
@@ -90,6 +91,7 @@ FAULT_PARAMS: Dict[str, Dict[str, tuple]] = {
     "topple": {"x": (-100.0, 100.0, None), "side": (-1.0, 1.0, 1.0)},
 }
 DRIVERS = ("real", "legacy")
+RENDERERS = ("tiny", "egl")  # station.launch renderer: TinyRenderer, or OpenGL through PyBullet's eglRenderer
 ROBOT_FAULTS = ("protective_stop", "program_stop", "speed_slider")   # the real-driver profile's only
 
 MODES = ("auto", "manual")
@@ -165,6 +167,8 @@ def validate(raw: dict) -> dict:
     _num(s, "camera.height", 48, 4096, integer=True)
     _num(s, "camera.rate", 1.0, 120.0)
     _num(s, "camera.mount_tilt_deg", -30.0, 30.0)
+    if s["camera"]["renderer"] not in RENDERERS:
+        raise ScenarioError(f"'camera.renderer' must be one of {RENDERERS}, got {s['camera']['renderer']!r}")
     _num(s, "gripper.closing_time", 0.05, 5.0)
     if s["pick"]["mode"] not in MODES:
         raise ScenarioError(f"'pick.mode' must be one of {MODES}, got {s['pick']['mode']!r}")
@@ -326,7 +330,7 @@ def to_launch_args(s: dict) -> Dict[str, Any]:
         "bottle_spacing": bt["spacing"], "spacing_jitter": bt["spacing_jitter"], "lateral_jitter": bt["lateral_jitter"],
         "bottle_colors": colors if isinstance(colors, str) else "[" + ", ".join(map(str, colors)) + "]",
         "camera_width": cam["width"], "camera_height": cam["height"], "camera_rate": cam["rate"],
-        "camera_tilt": math.radians(cam["mount_tilt_deg"]),
+        "camera_tilt": math.radians(cam["mount_tilt_deg"]), "renderer": cam["renderer"],
         "gripper_closing_time": s["gripper"]["closing_time"],
     }
 
