@@ -64,6 +64,17 @@ def _for_backend(path, backend: str):
     return os.path.splitext(path)[0] + ".pt"
 
 
+def on_renderer(r: str, dets, boxes, centres, ignore, renderers):
+    """(metrics, images) of detections on the images renderer r drew."""
+    from ur5e_station_tools.detector.metrics import evaluate
+
+    idx = [i for i, x in enumerate(renderers) if x == r]
+    if not idx:
+        raise SystemExit(f"bench detection: the test set has no {r} images (make it with --renderer mix)")
+    return evaluate([dets[i] for i in idx], [boxes[i] for i in idx], [centres[i] for i in idx],
+                    score_threshold=0.3, ignore=[ignore[i] for i in idx]), len(idx)
+
+
 def run_backend(name: str, imgs, boxes, centres, ignore, threads: int = 1, refiner: str = "default",
                 renderers=None, weights=None) -> dict:
     from ur5e_station_tools.detector.metrics import evaluate
@@ -84,19 +95,16 @@ def run_backend(name: str, imgs, boxes, centres, ignore, threads: int = 1, refin
     if renderers is not None:
         out["by_renderer"] = {}
         for r in sorted(set(renderers)):
-            idx = [i for i, x in enumerate(renderers) if x == r]
-            mr = evaluate([dets[i] for i in idx], [boxes[i] for i in idx], [centres[i] for i in idx],
-                          score_threshold=0.3, ignore=[ignore[i] for i in idx])
+            mr, n = on_renderer(r, dets, boxes, centres, ignore, renderers)
             out["by_renderer"][r] = {k: round(float(mr[k]), 4) for k in ("ap50", "center_error_px_p50",
                                                                           "center_error_px_p95")}
-            out["by_renderer"][r]["images"] = len(idx)
+            out["by_renderer"][r]["images"] = n
     return out
 
 
 def cross_renderer(pairs, imgs, boxes, centres, ignore, renderers) -> dict:
     """{"<trained>_to_<tested>": ap50 and centre errors on the other renderer's images, same_ap50 on
     its own} for each "renderer=weights.pt" of pairs (first stages, refiner none)."""
-    from ur5e_station_tools.detector.metrics import evaluate
     from ur5e_station_tools.detector.torch_backend import make_detector
 
     out = {}
@@ -108,17 +116,9 @@ def cross_renderer(pairs, imgs, boxes, centres, ignore, renderers) -> dict:
             raise SystemExit(f"bench detection: no weights at {pt} (scripts/train_detector --renderer {trained})")
         det = make_detector("torch", pt, threads=1, score_threshold=0.05, refiner="none")
         dets = [det.detect(img) for img in imgs]
-
-        def on(r, dets=dets):
-            idx = [i for i, x in enumerate(renderers) if x == r]
-            if not idx:
-                raise SystemExit(f"bench detection: the test set has no {r} images (make it with --renderer mix)")
-            return evaluate([dets[i] for i in idx], [boxes[i] for i in idx], [centres[i] for i in idx],
-                            score_threshold=0.3, ignore=[ignore[i] for i in idx]), len(idx)
-
         other = "egl" if trained == "tiny" else "tiny"
-        m, n = on(other)
-        same, _ = on(trained)
+        m, n = on_renderer(other, dets, boxes, centres, ignore, renderers)
+        same, _ = on_renderer(trained, dets, boxes, centres, ignore, renderers)
         out[f"{trained}_to_{other}"] = {"ap50": round(float(m["ap50"]), 4),
                                         "center_error_px_p50": round(float(m["center_error_px_p50"]), 4),
                                         "images": n, "same_ap50": round(float(same["ap50"]), 4),

@@ -43,8 +43,8 @@ class TrainConfig:
 
 
 def image_renderer(root: str, split: str, name: str) -> str:
-    """What drew an image of a generated set (meta's `renderer`): "tiny" for sets from before the
-    EGL renderer and for images without meta (a camera's own are neither: "")."""
+    """What drew an image of a generated set (meta's `renderer`; "tiny" in sets from before the EGL
+    renderer), or "" for an image without meta (a camera's own, hand-labelled)."""
     meta = os.path.join(root, "meta", split, name + ".json")
     if not os.path.exists(meta):
         return ""
